@@ -1,1 +1,15 @@
-pub fn version() -> &'static str { env!("CARGO_PKG_VERSION") }
+//! safethrow: a MuJoCo-backed trainer for robots that learn to throw objects safely.
+//!
+//! Layers, each depending only on those above it:
+//! - [`config`]: the one resolved configuration that flows from a JSON file and CLI overrides.
+//! - [`sim`]: MuJoCo (through mujoco-rs): the scene model, names resolved to ids once, stepping, contacts.
+//! - [`task`]: the throwing task: demonstration, kernel, action box, scenes, observations, reward, env.
+//! - [`experiments`]: what runs many throws: the solvability oracle, benchmarks, the baseline survey.
+//! - [`report`]: pictures (the PFR heatmap).
+//! - [`cli`]: the command line.
+pub mod cli;
+pub mod config;
+pub mod experiments;
+pub mod report;
+pub mod sim;
+pub mod task;

@@ -1,0 +1,63 @@
+use super::print_json;
+use crate::config::Config;
+use crate::task::action_box::ActionBox;
+use crate::task::demo::{Demo, SynthSpec};
+use crate::task::kernel::Kernel;
+use anyhow::Result;
+use rand::SeedableRng;
+use serde_json::json;
+use std::path::PathBuf;
+
+#[derive(clap::Subcommand, Debug)]
+pub enum What {
+    /// Write the synthesized demonstration that configs/demos/ ships (500 Hz, RTDE columns).
+    Synthesize {
+        #[arg(long, default_value = "configs/demos/throw_demo.csv")]
+        out: PathBuf,
+        /// Joint noise (rad, standard deviation) to add, as a real recording has.
+        #[arg(long, default_value_t = 0.0)]
+        noise: f64,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
+    /// Fit the kernel from the configured demonstration and show it with the action box.
+    Kernel {
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+pub fn run(cfg: Config, what: What) -> Result<()> {
+    match what {
+        What::Synthesize { out, noise, seed } => {
+            let spec = SynthSpec::shipped();
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let demo = spec.sample(noise, 0.0, &mut rng);
+            let comment = format!(
+                "SYNTHESIZED, not recorded: a kinesthetic demonstration cannot be recorded here.\n\
+                 Made by `safethrow demo synthesize` (minimum-jerk move, {} s, release at {} s into the motion,\n\
+                 {} s of rest before and after, {} Hz, noise {noise} rad). Columns as a UR RTDE recording\n\
+                 (timestamp, actual_q_0..5 in rad, UR joint order) plus the gripper (1 closed, 0 open).",
+                spec.duration, spec.release, spec.rest, spec.rate_hz
+            );
+            demo.write(&out, &comment)?;
+            println!("wrote {} ({} samples)", out.display(), demo.t.len());
+            Ok(())
+        }
+        What::Kernel { json } => {
+            let demo = Demo::read(&cfg.demo_file)?;
+            let kernel = Kernel::fit(&demo)?;
+            let action_box = ActionBox::new(&kernel, &cfg.action_box)?;
+            let corners = [[-1.0; 4], [1.0; 4]].map(|a| action_box.params(&a));
+            let [lo, hi] = corners;
+            let (lo, hi) = (lo?, hi?);
+            let v = json!({ "demo": kernel.demo, "box_low": lo, "box_high": hi, "action_box": cfg.action_box });
+            if json {
+                print_json(&v)
+            } else {
+                println!("{}", serde_json::to_string_pretty(&v)?);
+                Ok(())
+            }
+        }
+    }
+}

@@ -1,0 +1,66 @@
+//! The command line: one subcommand per job; each resolves the config, then calls the library.
+mod baseline;
+mod bench;
+mod demo;
+mod episode;
+mod oracle;
+mod render;
+
+use crate::config::Config;
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+
+#[derive(Parser, Debug)]
+#[command(name = "safethrow", version, about = "MuJoCo-backed trainer for robots that learn to throw objects safely")]
+pub struct Cli {
+    /// JSON config (configs/*.json); defaults apply to every key it leaves out.
+    #[arg(long, global = true)]
+    config: Option<PathBuf>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Throw the demonstration kernel at random scenes for every object and obstacle count.
+    Baseline(baseline::Args),
+    /// One throw in one scene, scored.
+    Episode(episode::Args),
+    /// Search each scene for a safe successful throw and report the solvable fraction.
+    Oracle(oracle::Args),
+    /// Benchmarks.
+    Bench {
+        #[command(subcommand)]
+        what: bench::What,
+    },
+    /// Pictures.
+    Render {
+        #[command(subcommand)]
+        what: render::What,
+    },
+    /// The demonstration: synthesize the shipped one, or fit and show its kernel.
+    Demo {
+        #[command(subcommand)]
+        what: demo::What,
+    },
+}
+
+pub fn run() -> Result<()> {
+    let cli = Cli::parse();
+    let cfg = Config::load(cli.config.as_deref())?;
+    match cli.command {
+        Command::Baseline(a) => baseline::run(cfg, a),
+        Command::Episode(a) => episode::run(cfg, a),
+        Command::Oracle(a) => oracle::run(cfg, a),
+        Command::Bench { what } => bench::run(cfg, what),
+        Command::Render { what } => render::run(cfg, what),
+        Command::Demo { what } => demo::run(cfg, what),
+    }
+}
+
+/// Prints a value as pretty JSON on stdout.
+fn print_json<T: serde::Serialize>(value: &T) -> Result<()> {
+    println!("{}", serde_json::to_string_pretty(value)?);
+    Ok(())
+}

@@ -1,0 +1,220 @@
+//! The resolved configuration. One struct flows from `configs/*.json` (unknown keys are errors)
+//! and CLI overrides into every command, and is written into every run's output.
+use anyhow::{Context, Result, bail};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    /// Folder holding scene.xml and throw_<object>.xml.
+    pub mjcf_dir: PathBuf,
+    /// The kinesthetic demonstration (RTDE column layout) the kernel is fitted from.
+    pub demo_file: PathBuf,
+    pub sim: SimConfig,
+    pub action_box: ActionBoxConfig,
+    pub scene: SceneConfig,
+    pub pfr: PfrConfig,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimConfig {
+    /// MuJoCo timestep in seconds (checked against a 1 ms reference by the fidelity test).
+    pub timestep: f64,
+    /// The object counts as resting below this speed (m/s) ...
+    pub rest_speed: f64,
+    /// ... held for this long (s).
+    pub rest_time: f64,
+    /// Hard cap on simulated time after release (s).
+    pub post_release_cap: f64,
+    /// The object has left the workspace outside this box (base frame, metres).
+    pub workspace_min: [f64; 3],
+    pub workspace_max: [f64; 3],
+}
+
+/// The box of kernel parameters the action a in [-1, 1]^4 maps onto, as half-widths around the
+/// demonstration's own values, so a = 0 reproduces the demonstration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ActionBoxConfig {
+    /// j_i = demo j_i ± this (rad).
+    pub pan_start_halfwidth: f64,
+    /// j_f = demo j_f ± this (rad).
+    pub pan_end_halfwidth: f64,
+    /// t_r / θ = demo fraction ± this: the release always falls inside the motion.
+    pub release_fraction_halfwidth: f64,
+    /// θ = demo θ ± this (s).
+    pub duration_halfwidth: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SceneConfig {
+    /// Region the basket centre is drawn from: [x_min, x_max], [y_min, y_max] (base frame, m).
+    pub basket_x: [f64; 2],
+    pub basket_y: [f64; 2],
+    /// Placement region of obstacles; the PFR grid covers it.
+    pub region_x: [f64; 2],
+    pub region_y: [f64; 2],
+    /// Half-size of the one obstacle model (m), as in the paper.
+    pub obstacle_half_size: [f64; 3],
+    /// Extension: draw each obstacle's half-size uniformly between these instead (EPR then
+    /// appends each obstacle's half-size).
+    pub random_obstacle_sizes: Option<[[f64; 3]; 2]>,
+    /// Free floor kept between obstacle footprints, and around the basket (m).
+    pub obstacle_gap: f64,
+    pub basket_gap: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PfrConfig {
+    /// Grid size M (M x M cells over the placement region).
+    pub grid: usize,
+    /// Length scale of the basket's attraction (m).
+    pub basket_length_scale: f64,
+    /// Length scale of an obstacle's repulsion, measured from its footprint (m).
+    pub obstacle_length_scale: f64,
+    /// Obstacle height whose repulsion has amplitude 1 (m).
+    pub reference_height: f64,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Self {
+            mjcf_dir: PathBuf::from("mjcf"),
+            demo_file: PathBuf::from("configs/demos/throw_demo.csv"),
+            sim: SimConfig::default(),
+            action_box: ActionBoxConfig::default(),
+            scene: SceneConfig::default(),
+            pfr: PfrConfig::default(),
+        }
+    }
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self {
+            timestep: 0.002,
+            rest_speed: 0.05,
+            rest_time: 0.1,
+            post_release_cap: 3.0,
+            workspace_min: [-1.5, -2.5, -0.1],
+            workspace_max: [4.0, 3.0, 5.0],
+        }
+    }
+}
+
+impl Default for ActionBoxConfig {
+    fn default() -> Self {
+        Self { pan_start_halfwidth: 0.35, pan_end_halfwidth: 0.35, release_fraction_halfwidth: 0.2, duration_halfwidth: 0.15 }
+    }
+}
+
+impl Default for SceneConfig {
+    fn default() -> Self {
+        Self {
+            basket_x: [1.0, 1.8],
+            basket_y: [0.0, 0.8],
+            region_x: [0.8, 2.2],
+            region_y: [-0.5, 1.3],
+            obstacle_half_size: [0.1, 0.1, 0.3],
+            random_obstacle_sizes: None,
+            obstacle_gap: 0.05,
+            basket_gap: 0.1,
+        }
+    }
+}
+
+impl Default for PfrConfig {
+    fn default() -> Self {
+        Self { grid: 15, basket_length_scale: 0.25, obstacle_length_scale: 0.06, reference_height: 0.6 }
+    }
+}
+
+/// The smallest grid two unpadded 3x3 convolutions accept.
+pub const MIN_GRID: usize = 5;
+
+impl Config {
+    /// Reads a JSON config; missing keys take defaults, unknown keys are errors naming the key.
+    pub fn from_file(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read config {}", path.display()))?;
+        let cfg: Config =
+            serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("config {}: {e}", path.display()))?;
+        cfg.validate().with_context(|| format!("config {}", path.display()))?;
+        Ok(cfg)
+    }
+
+    /// Loads `path` if given, else the defaults.
+    pub fn load(path: Option<&Path>) -> Result<Self> {
+        match path {
+            Some(p) => Self::from_file(p),
+            None => Ok(Self::default()),
+        }
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        if self.pfr.grid < MIN_GRID {
+            bail!("grid {} is too small: two unpadded 3x3 convolutions need at least {MIN_GRID}", self.pfr.grid);
+        }
+        if !(self.sim.timestep > 0.0 && self.sim.timestep <= 0.01) {
+            bail!("sim.timestep {} must be in (0, 0.01] s", self.sim.timestep);
+        }
+        let s = &self.scene;
+        for (name, r) in [("basket_x", s.basket_x), ("basket_y", s.basket_y), ("region_x", s.region_x), ("region_y", s.region_y)] {
+            if !(r[0] < r[1]) {
+                bail!("scene.{name} must be [min, max] with min < max, got {r:?}");
+            }
+        }
+        if s.obstacle_half_size.iter().any(|&h| h <= 0.0) {
+            bail!("scene.obstacle_half_size must be positive, got {:?}", s.obstacle_half_size);
+        }
+        let b = &self.action_box;
+        for (name, v) in [
+            ("pan_start_halfwidth", b.pan_start_halfwidth),
+            ("pan_end_halfwidth", b.pan_end_halfwidth),
+            ("release_fraction_halfwidth", b.release_fraction_halfwidth),
+            ("duration_halfwidth", b.duration_halfwidth),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                bail!("action_box.{name} must be a finite non-negative number, got {v}");
+            }
+        }
+        Ok(())
+    }
+
+    /// Sets the grid size from the command line, checked like the file's.
+    pub fn with_grid(mut self, grid: Option<usize>) -> Result<Self> {
+        if let Some(m) = grid {
+            self.pfr.grid = m;
+            self.validate()?;
+        }
+        Ok(self)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unknown_key_is_named() {
+        let err = serde_json::from_str::<Config>(r#"{"sim": {"timestep": 0.002, "tmestep": 1}}"#).unwrap_err();
+        assert!(err.to_string().contains("tmestep"), "{err}");
+    }
+
+    #[test]
+    fn defaults_round_trip() {
+        let cfg = Config::default();
+        let back: Config = serde_json::from_str(&serde_json::to_string(&cfg).unwrap()).unwrap();
+        assert_eq!(cfg, back);
+        cfg.validate().unwrap();
+    }
+
+    #[test]
+    fn small_grid_is_rejected() {
+        let err = Config::default().with_grid(Some(4)).unwrap_err();
+        assert!(err.to_string().contains("grid 4"), "{err}");
+    }
+}

@@ -1,0 +1,2 @@
+//! Pictures a person can check by looking.
+pub mod pfr_png;

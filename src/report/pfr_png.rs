@@ -1,0 +1,64 @@
+//! A PFR heatmap like the paper's Fig. 3: red attraction, blue repulsion, white zero, with the
+//! basket's and the obstacles' outlines. Seen from above with the robot below the picture: x
+//! (forward) runs up, y (left) runs left.
+use crate::config::SceneConfig;
+use crate::task::scene::{BASKET_INNER_HALF, Scene};
+use anyhow::{Context, Result};
+use std::path::Path;
+
+const CELL_PX: usize = 32;
+
+fn colour(v: f64, scale: f64) -> [u8; 3] {
+    let t = (v / scale).clamp(-1.0, 1.0);
+    let mix = |a: f64, b: f64, w: f64| (a + (b - a) * w).round() as u8;
+    if t >= 0.0 {
+        [mix(255.0, 200.0, t), mix(255.0, 30.0, t), mix(255.0, 30.0, t)]
+    } else {
+        [mix(255.0, 30.0, -t), mix(255.0, 60.0, -t), mix(255.0, 200.0, -t)]
+    }
+}
+
+pub fn write_pfr_png(field: &[Vec<f64>], scene_cfg: &SceneConfig, scene: &Scene, path: &Path) -> Result<()> {
+    let m = field.len();
+    let (w, h) = (m * CELL_PX, m * CELL_PX);
+    let scale = field.iter().flatten().fold(0.0f64, |a, &v| a.max(v.abs())).max(1e-9);
+    let mut img = vec![0u8; w * h * 3];
+    // Pixel (px, py): py = 0 is the far edge (largest x), px = 0 the leftmost (largest y).
+    for py in 0..h {
+        for px in 0..w {
+            let row = m - 1 - py / CELL_PX;
+            let col = m - 1 - px / CELL_PX;
+            let c = colour(field[row][col], scale);
+            img[(py * w + px) * 3..(py * w + px) * 3 + 3].copy_from_slice(&c);
+        }
+    }
+    let (x0, x1) = (scene_cfg.region_x[0], scene_cfg.region_x[1]);
+    let (y0, y1) = (scene_cfg.region_y[0], scene_cfg.region_y[1]);
+    let to_px = |x: f64, y: f64| -> (f64, f64) { ((y1 - y) / (y1 - y0) * w as f64, (x1 - x) / (x1 - x0) * h as f64) };
+    let mut rect = |cx: f64, cy: f64, hx: f64, hy: f64, c: [u8; 3]| {
+        let (pa, pb) = (to_px(cx + hx, cy + hy), to_px(cx - hx, cy - hy));
+        let (l, r) = (pa.0.min(pb.0), pa.0.max(pb.0));
+        let (t, b) = (pa.1.min(pb.1), pa.1.max(pb.1));
+        for py in 0..h {
+            for px in 0..w {
+                let (fx, fy) = (px as f64 + 0.5, py as f64 + 0.5);
+                let inside = fx >= l - 1.5 && fx <= r + 1.5 && fy >= t - 1.5 && fy <= b + 1.5;
+                let interior = fx > l + 1.5 && fx < r - 1.5 && fy > t + 1.5 && fy < b - 1.5;
+                if inside && !interior {
+                    img[(py * w + px) * 3..(py * w + px) * 3 + 3].copy_from_slice(&c);
+                }
+            }
+        }
+    };
+    rect(scene.basket[0], scene.basket[1], BASKET_INNER_HALF[0], BASKET_INNER_HALF[1], [40, 40, 40]);
+    for o in &scene.obstacles {
+        rect(o.centre[0], o.centre[1], o.half_size[0], o.half_size[1], [0, 0, 90]);
+    }
+    let file = std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+    let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), w as u32, h as u32);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    let mut writer = encoder.write_header().context("writing PNG header")?;
+    writer.write_image_data(&img).context("writing PNG data")?;
+    Ok(())
+}

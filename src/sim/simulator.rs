@@ -1,0 +1,247 @@
+//! One MuJoCo model + data pair (each worker owns one), with the operations a throw needs.
+use super::ids::{GeomKind, OBSTACLE_SLOTS, SceneIds};
+use anyhow::{Context, Result, bail};
+use mujoco_rs::prelude::*;
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use std::path::Path;
+
+/// Where unused obstacle slots and, during kinematic checks, the basket wait: under the floor,
+/// far away. Mocap bodies collide with nothing static, so parked bodies cost no contacts.
+const PARKED_Z: f64 = -5.0;
+const PARKED_X: f64 = 20.0;
+
+/// What the contacts of the current step show.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ContactFlags {
+    /// The object or the throwing arm touches an obstacle.
+    pub obstacle_hit: bool,
+    /// The object touches anything but the gripper that holds it.
+    pub object_touch: bool,
+    /// The object touches the floor (outside the basket: the basket has its own bottom).
+    pub object_on_floor: bool,
+}
+
+pub struct Simulator {
+    data: MjData<Box<MjModel>>,
+    ids: SceneIds,
+    grasp_relpos: Vector3<f64>,
+    grasp_relquat: UnitQuaternion<f64>,
+}
+
+impl Simulator {
+    /// Loads an MJCF file (a `throw_<object>.xml`) and resolves its names.
+    pub fn load(path: &Path, timestep: f64) -> Result<Self> {
+        if !path.is_file() {
+            bail!("MJCF file {} not found", path.display());
+        }
+        let mut model = MjModel::from_xml(path).map_err(|e| anyhow::anyhow!("cannot load MJCF {}: {e}", path.display()))?;
+        model.opt_mut().timestep = timestep;
+        let ids = SceneIds::resolve(&model).with_context(|| format!("MJCF {}", path.display()))?;
+        let eq = &model.eq_data()[ids.grasp_eq];
+        // Weld eq_data layout: anchor (3), relpos (3), relquat (4, w first), torquescale.
+        let grasp_relpos = Vector3::new(eq[3], eq[4], eq[5]);
+        let grasp_relquat = UnitQuaternion::from_quaternion(Quaternion::new(eq[6], eq[7], eq[8], eq[9]));
+        let data = MjData::new(Box::new(model));
+        Ok(Self { data, ids, grasp_relpos, grasp_relquat })
+    }
+
+    pub fn ids(&self) -> &SceneIds {
+        &self.ids
+    }
+
+    pub fn timestep(&self) -> f64 {
+        self.data.model().opt().timestep
+    }
+
+    pub fn time(&self) -> f64 {
+        self.data.time()
+    }
+
+    /// Clears all state (including solver warm starts) so episodes are independent and reproducible.
+    pub fn reset(&mut self) {
+        self.data.reset();
+    }
+
+    /// Puts the arm at rest at `q` with the fingers at `finger` (m) and the setpoints holding there.
+    pub fn set_arm_at_rest(&mut self, q: &[f64; 6], finger: f64) {
+        let ids = &self.ids;
+        let qpos = self.data.qpos_mut();
+        for k in 0..6 {
+            qpos[ids.arm_qpos[k]] = q[k];
+        }
+        for k in 0..2 {
+            qpos[ids.finger_qpos[k]] = finger;
+        }
+        let qvel = self.data.qvel_mut();
+        for k in 0..6 {
+            qvel[ids.arm_dof[k]] = 0.0;
+        }
+        for k in 0..2 {
+            qvel[ids.finger_dof[k]] = 0.0;
+        }
+        self.set_setpoints(q, &[0.0; 6]);
+        self.set_fingers(finger);
+    }
+
+    /// Joint position and velocity setpoints of the throwing arm.
+    pub fn set_setpoints(&mut self, q: &[f64; 6], qd: &[f64; 6]) {
+        let ids = &self.ids;
+        let ctrl = self.data.ctrl_mut();
+        for k in 0..6 {
+            ctrl[ids.arm_pos_actuator[k]] = q[k];
+            ctrl[ids.arm_vel_actuator[k]] = qd[k];
+        }
+    }
+
+    pub fn set_fingers(&mut self, opening: f64) {
+        let ids = &self.ids;
+        let ctrl = self.data.ctrl_mut();
+        for k in 0..2 {
+            ctrl[ids.finger_actuator[k]] = opening;
+        }
+    }
+
+    /// Places the object where the grasp weld holds it, at rest, and switches the weld on.
+    /// Call after posing the arm.
+    pub fn grasp_object(&mut self) {
+        self.data.kinematics();
+        let g = self.ids.gripper_body;
+        let gp = self.data.xpos()[g];
+        let gq = self.data.xquat()[g];
+        let grip = UnitQuaternion::from_quaternion(Quaternion::new(gq[0], gq[1], gq[2], gq[3]));
+        let pos = Vector3::new(gp[0], gp[1], gp[2]) + grip * self.grasp_relpos;
+        let rot = grip * self.grasp_relquat;
+        let a = self.ids.object_qpos;
+        let qpos = self.data.qpos_mut();
+        qpos[a..a + 3].copy_from_slice(pos.as_slice());
+        let q = rot.quaternion();
+        qpos[a + 3..a + 7].copy_from_slice(&[q.w, q.i, q.j, q.k]);
+        let d = self.ids.object_dof;
+        self.data.qvel_mut()[d..d + 6].fill(0.0);
+        self.data.eq_active_mut()[self.ids.grasp_eq] = true;
+        self.data.kinematics();
+    }
+
+    /// Switches the grasp weld off and opens the fingers.
+    pub fn release(&mut self, open: f64) {
+        self.data.eq_active_mut()[self.ids.grasp_eq] = false;
+        self.set_fingers(open);
+    }
+
+    pub fn set_basket(&mut self, pos: [f64; 3]) {
+        self.data.mocap_pos_mut()[self.ids.basket_mocap] = pos;
+    }
+
+    pub fn park_basket(&mut self) {
+        self.data.mocap_pos_mut()[self.ids.basket_mocap] = [PARKED_X, -10.0, PARKED_Z];
+    }
+
+    /// Puts obstacle slot `slot` at `centre` with half-size `half`. The size is written into the
+    /// model together with its bounding sphere and box, which MuJoCo's broad phase reads.
+    pub fn set_obstacle(&mut self, slot: usize, centre: [f64; 3], half: [f64; 3]) {
+        let g = self.ids.obstacle_geom[slot];
+        if self.data.model().geom_size()[g] != half {
+            // SAFETY: a box geom's size, bounding radius and box are plain numbers read by the
+            // next collision pass; nothing else derives from them (the obstacle bodies are mocap,
+            // so mass and inertia do not matter).
+            let model = unsafe { self.data.model_mut() };
+            model.geom_size_mut()[g] = half;
+            model.geom_rbound_mut()[g] = (half[0] * half[0] + half[1] * half[1] + half[2] * half[2]).sqrt();
+            model.geom_aabb_mut()[g] = [0.0, 0.0, 0.0, half[0], half[1], half[2]];
+        }
+        self.data.mocap_pos_mut()[self.ids.obstacle_mocap[slot]] = centre;
+    }
+
+    pub fn park_obstacle(&mut self, slot: usize) {
+        self.data.mocap_pos_mut()[self.ids.obstacle_mocap[slot]] = [PARKED_X, slot as f64, PARKED_Z];
+    }
+
+    pub fn park_all_obstacles(&mut self) {
+        for slot in 0..OBSTACLE_SLOTS {
+            self.park_obstacle(slot);
+        }
+    }
+
+    pub fn step(&mut self) {
+        self.data.step();
+    }
+
+    pub fn arm_qpos(&self) -> [f64; 6] {
+        let qpos = self.data.qpos();
+        std::array::from_fn(|k| qpos[self.ids.arm_qpos[k]])
+    }
+
+    pub fn arm_qvel(&self) -> [f64; 6] {
+        let qvel = self.data.qvel();
+        std::array::from_fn(|k| qvel[self.ids.arm_dof[k]])
+    }
+
+    pub fn object_pos(&self) -> [f64; 3] {
+        let a = self.ids.object_qpos;
+        let qpos = self.data.qpos();
+        [qpos[a], qpos[a + 1], qpos[a + 2]]
+    }
+
+    /// Linear velocity of the object's body origin (world frame).
+    pub fn object_vel(&self) -> [f64; 3] {
+        let d = self.ids.object_dof;
+        let qvel = self.data.qvel();
+        [qvel[d], qvel[d + 1], qvel[d + 2]]
+    }
+
+    /// Angular velocity of the object (its local frame, as MuJoCo's free joint stores it).
+    pub fn object_angvel(&self) -> [f64; 3] {
+        let d = self.ids.object_dof;
+        let qvel = self.data.qvel();
+        [qvel[d + 3], qvel[d + 4], qvel[d + 5]]
+    }
+
+    /// Scans this step's contacts.
+    pub fn contact_flags(&self) -> ContactFlags {
+        let kinds = &self.ids.geom_kind;
+        let mut flags = ContactFlags::default();
+        for c in self.data.contact() {
+            let a = kinds[c.geom[0] as usize];
+            let b = kinds[c.geom[1] as usize];
+            let pair = |x: GeomKind, y: GeomKind| (a == x && b == y) || (a == y && b == x);
+            if pair(GeomKind::Obstacle, GeomKind::Object) || pair(GeomKind::Obstacle, GeomKind::Arm) {
+                flags.obstacle_hit = true;
+            }
+            if (a == GeomKind::Object || b == GeomKind::Object) && !pair(GeomKind::Object, GeomKind::Arm) {
+                flags.object_touch = true;
+            }
+            if pair(GeomKind::Object, GeomKind::Floor) {
+                flags.object_on_floor = true;
+            }
+        }
+        flags
+    }
+
+    /// Total count of MuJoCo warnings raised since the last reset.
+    pub fn warning_count(&self) -> i64 {
+        self.data.warning().iter().map(|w| w.number as i64).sum()
+    }
+
+    /// Kinematics only (no dynamics): poses the arm at `q` with the object in the grasp and
+    /// returns the first pair of geoms where the arm or held object touches the arm itself, the
+    /// torso, the table or the right arm. Obstacles and basket are parked for the check.
+    pub fn kinematic_collision(&mut self, q: &[f64; 6], finger: f64) -> Option<(String, String)> {
+        self.park_all_obstacles();
+        self.park_basket();
+        self.set_arm_at_rest(q, finger);
+        self.grasp_object();
+        self.data.collision();
+        let kinds = &self.ids.geom_kind;
+        let moving = |k: GeomKind| matches!(k, GeomKind::Arm | GeomKind::Object);
+        let hit = self.data.contact().iter().find(|c| {
+            let a = kinds[c.geom[0] as usize];
+            let b = kinds[c.geom[1] as usize];
+            let against = |k: GeomKind| matches!(k, GeomKind::Arm | GeomKind::Fixture | GeomKind::Object);
+            (moving(a) && against(b)) || (moving(b) && against(a))
+        })?;
+        let name = |g: i32| {
+            self.data.model().id_to_name(MjtObjBase::mjOBJ_GEOM, g as usize).unwrap_or("unnamed geom").to_string()
+        };
+        Some((name(hit.geom[0]), name(hit.geom[1])))
+    }
+}

@@ -1,0 +1,240 @@
+//! The one-step throwing environment: `reset` draws a scene (the arm at the demonstration's start
+//! pose with the object grasped), `step` runs one throw and scores it.
+use super::action_box::{ActionBox, MAX_JOINT_SPEED};
+use super::demo::Demo;
+use super::kernel::{Kernel, KernelParams};
+use super::objects::ObjectKind;
+use super::observation;
+use super::outcome::{Release, ThrowOutcome, TracePoint};
+use super::reward;
+use super::scene::{self, Scene};
+use crate::config::Config;
+use crate::sim::{OBSTACLE_SLOTS, Simulator};
+use anyhow::{Context, Result};
+use rand::SeedableRng;
+
+/// Finger opening when released (m): the gripper's full stroke.
+const FINGER_OPEN: f64 = 0.07;
+/// Finger clearance to the object while holding (m): the weld holds, the fingers only frame it.
+const FINGER_CLEARANCE: f64 = 0.003;
+/// Inner face of a finger at zero opening (mjcf/dual_ur5e.xml).
+const FINGER_FACE_AT_ZERO: f64 = 0.01;
+/// Trace sampling interval (s).
+const TRACE_DT: f64 = 0.01;
+
+pub fn finger_closed(object: ObjectKind) -> f64 {
+    object.grip_half_width() - FINGER_FACE_AT_ZERO + FINGER_CLEARANCE
+}
+
+#[derive(Debug, Clone)]
+struct Episode {
+    object: ObjectKind,
+    scene: Scene,
+    object_start: [f64; 3],
+}
+
+pub struct ThrowEnv {
+    cfg: Config,
+    kernel: Kernel,
+    action_box: ActionBox,
+    sims: Vec<Option<Simulator>>,
+    episode: Option<Episode>,
+}
+
+impl ThrowEnv {
+    pub fn new(cfg: &Config) -> Result<Self> {
+        cfg.validate()?;
+        let demo = Demo::read(&cfg.demo_file)?;
+        let kernel = Kernel::fit(&demo).with_context(|| format!("fitting the kernel from {}", cfg.demo_file.display()))?;
+        let action_box = ActionBox::new(&kernel, &cfg.action_box)?;
+        Ok(Self { cfg: cfg.clone(), kernel, action_box, sims: (0..ObjectKind::ALL.len()).map(|_| None).collect(), episode: None })
+    }
+
+    pub fn config(&self) -> &Config {
+        &self.cfg
+    }
+
+    pub fn kernel(&self) -> &Kernel {
+        &self.kernel
+    }
+
+    pub fn action_box(&self) -> &ActionBox {
+        &self.action_box
+    }
+
+    /// The simulator for an object, loaded on first use (one model + data per object).
+    pub fn sim(&mut self, object: ObjectKind) -> Result<&mut Simulator> {
+        let slot = &mut self.sims[object.index()];
+        if slot.is_none() {
+            *slot = Some(Simulator::load(&object.mjcf_file(&self.cfg.mjcf_dir), self.cfg.sim.timestep)?);
+        }
+        Ok(slot.as_mut().expect("loaded above"))
+    }
+
+    /// Where the object waits in the gripper at the demonstration's start pose.
+    fn held_object_position(&mut self, object: ObjectKind) -> Result<[f64; 3]> {
+        let start = self.kernel.start_pose(&self.kernel.demo);
+        let sim = self.sim(object)?;
+        sim.reset();
+        sim.set_arm_at_rest(&start, finger_closed(object));
+        sim.grasp_object();
+        Ok(sim.object_pos())
+    }
+
+    /// Draws a new scene from `seed` with `n_obstacles` obstacles.
+    pub fn reset(&mut self, seed: u64, object: ObjectKind, n_obstacles: usize) -> Result<()> {
+        let held = self.held_object_position(object)?;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let scene = scene::sample(&self.cfg.scene, n_obstacles, held, &mut rng)?;
+        self.episode = Some(Episode { object, scene, object_start: held });
+        Ok(())
+    }
+
+    /// Starts an episode on a given scene (the oracle re-throws one scene many times).
+    pub fn reset_to_scene(&mut self, object: ObjectKind, scene: Scene) -> Result<()> {
+        anyhow::ensure!(scene.obstacles.len() <= OBSTACLE_SLOTS, "{} obstacles but only {OBSTACLE_SLOTS} slots", scene.obstacles.len());
+        let held = self.held_object_position(object)?;
+        self.episode = Some(Episode { object, scene, object_start: held });
+        Ok(())
+    }
+
+    fn current(&self) -> Result<&Episode> {
+        self.episode.as_ref().context("step or observation before reset")
+    }
+
+    pub fn scene(&self) -> Result<&Scene> {
+        Ok(&self.current()?.scene)
+    }
+
+    pub fn epr(&self) -> Result<Vec<f64>> {
+        let e = self.current()?;
+        Ok(observation::epr(&self.kernel.demo, e.object_start, &e.scene, self.cfg.scene.random_obstacle_sizes.is_some()))
+    }
+
+    pub fn pfr(&self) -> Result<Vec<Vec<f64>>> {
+        Ok(observation::pfr(&self.cfg.pfr, &self.cfg.scene, &self.current()?.scene))
+    }
+
+    /// One throw with action a ∈ [-1, 1]^4. The episode's scene stays, so it can be re-thrown.
+    pub fn step(&mut self, action: &[f64; 4], trace: bool) -> Result<ThrowOutcome> {
+        let params = self.action_box.params(action)?;
+        let episode = self.current()?.clone();
+        let kernel = self.kernel.clone();
+        let sim_cfg = self.cfg.sim.clone();
+        let sim = self.sim(episode.object)?;
+        Ok(run_throw(sim, &kernel, &params, &episode, &sim_cfg, trace))
+    }
+}
+
+/// Poses the scene and runs one throw to its end.
+fn run_throw(
+    sim: &mut Simulator,
+    kernel: &Kernel,
+    p: &KernelParams,
+    episode: &Episode,
+    cfg: &crate::config::SimConfig,
+    want_trace: bool,
+) -> ThrowOutcome {
+    let scene = &episode.scene;
+    sim.reset();
+    sim.set_basket(scene.basket);
+    for slot in 0..OBSTACLE_SLOTS {
+        match scene.obstacles.get(slot) {
+            Some(o) => sim.set_obstacle(slot, o.centre, o.half_size),
+            None => sim.park_obstacle(slot),
+        }
+    }
+    // The repositioning to j_i is not part of the throw: the arm starts at rest there.
+    let mut q_cmd = kernel.start_pose(p);
+    sim.set_arm_at_rest(&q_cmd, finger_closed(episode.object));
+    sim.grasp_object();
+    let d_g_start = scene.basket_distance(episode.object_start);
+
+    let dt = sim.timestep();
+    let max_step = MAX_JOINT_SPEED * dt;
+    let mut release: Option<Release> = None;
+    let mut landing: Option<[f64; 3]> = None;
+    let mut collision = false;
+    let mut rest_time = 0.0;
+    let mut steps = 0usize;
+    let mut trace = want_trace.then(Vec::new);
+    let mut next_trace = 0.0;
+    let end = loop {
+        let t = sim.time();
+        let (q, qd) = kernel.setpoint(p, t);
+        // MuJoCo does not enforce joint speed limits: rate-limit the setpoints.
+        for k in 0..6 {
+            q_cmd[k] += (q[k] - q_cmd[k]).clamp(-max_step, max_step);
+        }
+        sim.set_setpoints(&q_cmd, &qd.map(|v| v.clamp(-MAX_JOINT_SPEED, MAX_JOINT_SPEED)));
+        if release.is_none() && t >= p.release_time - 0.5 * dt {
+            release = Some(Release { t, pos: sim.object_pos(), vel: sim.object_vel() });
+            sim.release(FINGER_OPEN);
+        }
+        sim.step();
+        steps += 1;
+        let t = sim.time();
+        let flags = sim.contact_flags();
+        collision |= flags.obstacle_hit;
+        let Some(rel) = &release else { continue };
+        let pos = sim.object_pos();
+        if landing.is_none() && flags.object_touch {
+            landing = Some(pos);
+        }
+        let speed = norm(sim.object_vel());
+        rest_time = if speed < cfg.rest_speed { rest_time + dt } else { 0.0 };
+        if let Some(tr) = trace.as_mut() {
+            if t >= next_trace {
+                tr.push(TracePoint { t, pos });
+                next_trace = t + TRACE_DT;
+            }
+        }
+        if t < p.duration {
+            continue; // the follow-through can still hit an obstacle
+        }
+        if collision {
+            break "collision";
+        }
+        if rest_time >= cfg.rest_time {
+            break "rest";
+        }
+        if flags.object_on_floor && !scene.over_basket(pos) {
+            break "floor"; // it cannot land any more
+        }
+        if (0..3).any(|i| pos[i] < cfg.workspace_min[i] || pos[i] > cfg.workspace_max[i]) {
+            break "left_workspace";
+        }
+        if t - rel.t >= cfg.post_release_cap {
+            break "time_cap";
+        }
+    };
+    let final_pos = sim.object_pos();
+    let warnings = sim.warning_count();
+    let valid = warnings == 0;
+    let landed = valid && rest_time >= cfg.rest_time && scene.inside_basket(final_pos);
+    let d_g = scene.basket_distance(final_pos);
+    let reward = reward::reward(collision, landed, d_g, d_g_start);
+    ThrowOutcome {
+        reward,
+        success: landed && !collision,
+        collision,
+        valid,
+        landed,
+        d_g,
+        d_g_start,
+        d_r: reward::d_r(d_g, d_g_start),
+        landing: landing.unwrap_or(final_pos),
+        final_pos,
+        release: release.unwrap_or(Release { t: f64::NAN, pos: final_pos, vel: [0.0; 3] }),
+        params: *p,
+        end,
+        sim_time: sim.time(),
+        steps,
+        warnings,
+        trace,
+    }
+}
+
+fn norm(v: [f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}

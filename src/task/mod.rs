@@ -1,0 +1,11 @@
+//! The throwing task: the demonstration and the kernel it gives, the safe action box, random
+//! scenes, observations (EPR and PFR), the paper's reward, and the one-step environment.
+pub mod action_box;
+pub mod demo;
+pub mod env;
+pub mod kernel;
+pub mod objects;
+pub mod observation;
+pub mod outcome;
+pub mod reward;
+pub mod scene;

@@ -1,0 +1,45 @@
+//! What one throw produced, scored as the paper scores it.
+use super::kernel::KernelParams;
+use serde::Serialize;
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Release {
+    /// Release time after the motion started (s).
+    pub t: f64,
+    pub pos: [f64; 3],
+    pub vel: [f64; 3],
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TracePoint {
+    pub t: f64,
+    pub pos: [f64; 3],
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ThrowOutcome {
+    pub reward: f64,
+    /// Landed and no collision: the paper's safe successful throw.
+    pub success: bool,
+    /// The object or the arm touched an obstacle at some time.
+    pub collision: bool,
+    /// False if MuJoCo raised a warning: such a throw is never scored.
+    pub valid: bool,
+    /// The object's centre rests inside the basket's inner box.
+    pub landed: bool,
+    pub d_g: f64,
+    pub d_g_start: f64,
+    pub d_r: f64,
+    /// Where the object first touched something after release (its final position if never).
+    pub landing: [f64; 3],
+    pub final_pos: [f64; 3],
+    pub release: Release,
+    pub params: KernelParams,
+    /// Why the simulation stopped.
+    pub end: &'static str,
+    pub sim_time: f64,
+    pub steps: usize,
+    pub warnings: i64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub trace: Option<Vec<TracePoint>>,
+}

@@ -1,0 +1,154 @@
+//! Random scenes: a basket placed uniformly in its region and 0–N box obstacles on the floor,
+//! none overlapping another, the basket, the held object, the robot or the table.
+use crate::config::SceneConfig;
+use crate::sim::OBSTACLE_SLOTS;
+use anyhow::{Result, bail};
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+
+/// Inner half-size of the basket (mjcf/scene.xml): 0.40 x 0.40 x 0.25 m inside.
+pub const BASKET_INNER_HALF: [f64; 3] = [0.2, 0.2, 0.125];
+/// Outer half-footprint of the basket (walls included).
+pub const BASKET_OUTER_HALF: f64 = 0.22;
+/// Height of the basket's inner floor (top of its 20 mm bottom plate) and rim.
+pub const BASKET_FLOOR_Z: f64 = 0.02;
+pub const BASKET_RIM_Z: f64 = 0.27;
+/// Footprints (x_min, x_max, y_min, y_max) of what stands on the floor already: the table, the
+/// torso, and the static right arm's reach (mjcf/scene.xml, mjcf/dual_ur5e.xml).
+const FIXTURES: [[f64; 4]; 3] = [[0.35, 0.75, -0.45, 0.45], [-0.12, 0.12, -0.15, 0.15], [-0.1, 0.6, -0.5, -0.05]];
+/// Radius of a sphere that contains any held object around its centre (m).
+const HELD_OBJECT_RADIUS: f64 = 0.16;
+const MAX_TRIES: usize = 10_000;
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Obstacle {
+    pub centre: [f64; 3],
+    pub half_size: [f64; 3],
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Scene {
+    /// Basket position: the centre of its floor footprint, on the floor (z = 0).
+    pub basket: [f64; 3],
+    pub obstacles: Vec<Obstacle>,
+}
+
+impl Scene {
+    /// True if the point lies inside the basket's inner box.
+    pub fn inside_basket(&self, p: [f64; 3]) -> bool {
+        (p[0] - self.basket[0]).abs() <= BASKET_INNER_HALF[0]
+            && (p[1] - self.basket[1]).abs() <= BASKET_INNER_HALF[1]
+            && p[2] >= BASKET_FLOOR_Z
+            && p[2] <= BASKET_RIM_Z
+    }
+
+    /// True if the point lies over the basket's outer footprint.
+    pub fn over_basket(&self, p: [f64; 3]) -> bool {
+        (p[0] - self.basket[0]).abs() <= BASKET_OUTER_HALF && (p[1] - self.basket[1]).abs() <= BASKET_OUTER_HALF
+    }
+
+    /// Horizontal distance from a point to the basket centre (the paper's d_g, as in the EPR's d).
+    pub fn basket_distance(&self, p: [f64; 3]) -> f64 {
+        (p[0] - self.basket[0]).hypot(p[1] - self.basket[1])
+    }
+
+    /// The same basket with no obstacles.
+    pub fn without_obstacles(&self) -> Scene {
+        Scene { basket: self.basket, obstacles: Vec::new() }
+    }
+}
+
+fn overlap(a: [f64; 4], b: [f64; 4], gap: f64) -> bool {
+    a[0] < b[1] + gap && b[0] < a[1] + gap && a[2] < b[3] + gap && b[2] < a[3] + gap
+}
+
+fn footprint(centre: [f64; 3], half: [f64; 3]) -> [f64; 4] {
+    [centre[0] - half[0], centre[0] + half[0], centre[1] - half[1], centre[1] + half[1]]
+}
+
+/// Draws a scene with `n` obstacles. `held_object` is where the object waits in the gripper.
+pub fn sample(cfg: &SceneConfig, n: usize, held_object: [f64; 3], rng: &mut impl Rng) -> Result<Scene> {
+    if n > OBSTACLE_SLOTS {
+        bail!("{n} obstacles requested but the scene has only {OBSTACLE_SLOTS} obstacle slots");
+    }
+    let basket = [rng.gen_range(cfg.basket_x[0]..=cfg.basket_x[1]), rng.gen_range(cfg.basket_y[0]..=cfg.basket_y[1]), 0.0];
+    let basket_fp = footprint(basket, [BASKET_OUTER_HALF, BASKET_OUTER_HALF, 0.0]);
+    let mut obstacles: Vec<Obstacle> = Vec::with_capacity(n);
+    for k in 0..n {
+        let mut placed = false;
+        for _ in 0..MAX_TRIES {
+            let half = match cfg.random_obstacle_sizes {
+                Some([lo, hi]) => std::array::from_fn(|i| rng.gen_range(lo[i]..=hi[i])),
+                None => cfg.obstacle_half_size,
+            };
+            let x = rng.gen_range(cfg.region_x[0] + half[0]..=cfg.region_x[1] - half[0]);
+            let y = rng.gen_range(cfg.region_y[0] + half[1]..=cfg.region_y[1] - half[1]);
+            let centre = [x, y, half[2]];
+            let fp = footprint(centre, half);
+            let clear_of_object = {
+                let d: f64 = (0..3).map(|i| ((held_object[i] - centre[i]).abs() - half[i]).max(0.0).powi(2)).sum();
+                d.sqrt() > HELD_OBJECT_RADIUS
+            };
+            if overlap(fp, basket_fp, cfg.basket_gap)
+                || FIXTURES.iter().any(|f| overlap(fp, *f, cfg.obstacle_gap))
+                || obstacles.iter().any(|o| overlap(fp, footprint(o.centre, o.half_size), cfg.obstacle_gap))
+                || !clear_of_object
+            {
+                continue;
+            }
+            obstacles.push(Obstacle { centre, half_size: half });
+            placed = true;
+            break;
+        }
+        if !placed {
+            bail!("could not place obstacle {} of {n} without overlaps in {MAX_TRIES} tries: region too small", k + 1);
+        }
+    }
+    Ok(Scene { basket, obstacles })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    const HELD: [f64; 3] = [-0.72, 0.46, 1.63];
+
+    #[test]
+    fn no_overlaps_over_a_thousand_resets() {
+        let cfg = SceneConfig::default();
+        for seed in 0..1000u64 {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let scene = sample(&cfg, 5, HELD, &mut rng).unwrap();
+            let b = scene.basket;
+            assert!((cfg.basket_x[0]..=cfg.basket_x[1]).contains(&b[0]) && (cfg.basket_y[0]..=cfg.basket_y[1]).contains(&b[1]));
+            let basket_fp = footprint(b, [BASKET_OUTER_HALF, BASKET_OUTER_HALF, 0.0]);
+            for (i, o) in scene.obstacles.iter().enumerate() {
+                let fp = footprint(o.centre, o.half_size);
+                assert!(!overlap(fp, basket_fp, 0.0), "seed {seed}: obstacle {i} overlaps the basket");
+                for f in FIXTURES {
+                    assert!(!overlap(fp, f, 0.0), "seed {seed}: obstacle {i} overlaps a fixture");
+                }
+                for o2 in &scene.obstacles[i + 1..] {
+                    assert!(!overlap(fp, footprint(o2.centre, o2.half_size), 0.0), "seed {seed}: obstacles overlap");
+                }
+                assert!(fp[0] >= cfg.region_x[0] && fp[1] <= cfg.region_x[1] && fp[2] >= cfg.region_y[0] && fp[3] <= cfg.region_y[1]);
+                assert_eq!(o.centre[2], o.half_size[2], "obstacles stand on the floor");
+            }
+        }
+    }
+
+    #[test]
+    fn more_obstacles_than_slots_is_an_error() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+        let err = sample(&SceneConfig::default(), 9, HELD, &mut rng).unwrap_err().to_string();
+        assert!(err.contains("only 8 obstacle slots"), "{err}");
+    }
+
+    #[test]
+    fn same_seed_same_scene() {
+        let draw = |s| sample(&SceneConfig::default(), 3, HELD, &mut rand_chacha::ChaCha8Rng::seed_from_u64(s)).unwrap();
+        assert_eq!(draw(5), draw(5));
+        assert_ne!(draw(5), draw(6));
+    }
+}
