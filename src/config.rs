@@ -74,9 +74,9 @@ pub struct PfrConfig {
     pub grid: usize,
     /// Length scale of the basket's attraction (m).
     pub basket_length_scale: f64,
-    /// Length scale of an obstacle's repulsion, measured from its footprint (m).
-    pub obstacle_length_scale: f64,
-    /// Obstacle height whose repulsion has amplitude 1 (m).
+    /// Reach of an obstacle's repulsion beyond its footprint (m); it falls smoothly to zero there.
+    pub obstacle_reach: f64,
+    /// Obstacle height whose repulsion has amplitude 1 (m); lower obstacles repel less.
     pub reference_height: f64,
 }
 
@@ -117,19 +117,19 @@ impl Default for SceneConfig {
         Self {
             basket_x: [1.0, 1.8],
             basket_y: [0.0, 0.8],
-            region_x: [0.8, 2.2],
-            region_y: [-0.5, 1.3],
-            obstacle_half_size: [0.1, 0.1, 0.3],
+            region_x: [0.85, 2.15],
+            region_y: [-0.4, 1.2],
+            obstacle_half_size: [0.2, 0.2, 0.6],
             random_obstacle_sizes: None,
             obstacle_gap: 0.05,
-            basket_gap: 0.1,
+            basket_gap: 0.03,
         }
     }
 }
 
 impl Default for PfrConfig {
     fn default() -> Self {
-        Self { grid: 15, basket_length_scale: 0.25, obstacle_length_scale: 0.06, reference_height: 0.6 }
+        Self { grid: 15, basket_length_scale: 0.25, obstacle_reach: 0.12, reference_height: 1.2 }
     }
 }
 

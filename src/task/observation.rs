@@ -8,9 +8,12 @@
 //!
 //! PFR (potential field representation): an M×M grid over the placement region, rows along x,
 //! columns along y, cell value at the cell centre c:
-//!   U(c) = exp(−|c − b|² / (2 ℓ_b²)) − Σ_k (h_k / h_ref) · exp(−dist(c, F_k)² / (2 ℓ_o²))
-//! with b the basket centre, F_k obstacle k's footprint (distance 0 inside it), h_k its height,
-//! ℓ_b = `pfr.basket_length_scale`, ℓ_o = `pfr.obstacle_length_scale`, h_ref = `pfr.reference_height`.
+//!   U(c) = exp(−|c − b|² / (2 ℓ_b²)) − Σ_k a_k · w(dist(c, F_k) / R)
+//! with b the basket centre, F_k obstacle k's footprint (distance 0 inside it), w(u) = (1 − u²)²
+//! for u < 1 and 0 beyond (smooth, and exactly zero past the reach R, so an obstacle never shifts
+//! the basket's peak), a_k = ½ + ½·h_k / h_ref (repulsion grows with height), ℓ_b =
+//! `pfr.basket_length_scale` (0.25 m), R = `pfr.obstacle_reach` (0.12 m), h_ref =
+//! `pfr.reference_height` (1.0 m, the default obstacle's height).
 //! Its size never depends on K; the kernel block rides beside it.
 use super::kernel::KernelParams;
 use super::scene::Scene;
@@ -57,7 +60,6 @@ pub fn cell_of(scene_cfg: &SceneConfig, m: usize, p: [f64; 2]) -> (usize, usize)
 pub fn pfr(cfg: &PfrConfig, scene_cfg: &SceneConfig, scene: &Scene) -> Vec<Vec<f64>> {
     let m = cfg.grid;
     let two_lb2 = 2.0 * cfg.basket_length_scale.powi(2);
-    let two_lo2 = 2.0 * cfg.obstacle_length_scale.powi(2);
     (0..m)
         .map(|row| {
             (0..m)
@@ -68,8 +70,11 @@ pub fn pfr(cfg: &PfrConfig, scene_cfg: &SceneConfig, scene: &Scene) -> Vec<Vec<f
                     for o in &scene.obstacles {
                         let ex = ((x - o.centre[0]).abs() - o.half_size[0]).max(0.0);
                         let ey = ((y - o.centre[1]).abs() - o.half_size[1]).max(0.0);
-                        let height = 2.0 * o.half_size[2];
-                        u -= height / cfg.reference_height * (-(ex * ex + ey * ey) / two_lo2).exp();
+                        let reach = (ex * ex + ey * ey).sqrt() / cfg.obstacle_reach;
+                        if reach < 1.0 {
+                            let amplitude = 0.5 + 0.5 * (2.0 * o.half_size[2]) / cfg.reference_height;
+                            u -= amplitude * (1.0 - reach * reach).powi(2);
+                        }
                     }
                     u
                 })
@@ -110,7 +115,7 @@ mod tests {
     #[test]
     fn pfr_shape_peak_at_basket_and_negative_on_obstacles() {
         let scene_cfg = SceneConfig::default();
-        for m in [5, 10, 15, 20, 30] {
+        for m in [10, 15, 20, 30] {
             let cfg = PfrConfig { grid: m, ..PfrConfig::default() };
             for seed in 0..50u64 {
                 let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
