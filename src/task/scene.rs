@@ -18,7 +18,8 @@ pub const BASKET_RIM_Z: f64 = 0.27;
 const FIXTURES: [[f64; 4]; 3] = [[0.35, 0.75, -0.45, 0.45], [-0.12, 0.12, -0.15, 0.15], [-0.1, 0.6, -0.5, -0.05]];
 /// Radius of a sphere that contains any held object around its centre (m).
 const HELD_OBJECT_RADIUS: f64 = 0.16;
-const MAX_TRIES: usize = 10_000;
+const TRIES_PER_OBSTACLE: usize = 1_000;
+const RESTARTS: usize = 100;
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Obstacle {
@@ -72,11 +73,21 @@ pub fn sample(cfg: &SceneConfig, n: usize, held_object: [f64; 3], rng: &mut impl
         bail!("{n} obstacles requested but the scene has only {OBSTACLE_SLOTS} obstacle slots");
     }
     let basket = [rng.gen_range(cfg.basket_x[0]..=cfg.basket_x[1]), rng.gen_range(cfg.basket_y[0]..=cfg.basket_y[1]), 0.0];
+    // Greedy placement can paint itself into a corner; then start the obstacles over.
+    for _ in 0..RESTARTS {
+        if let Some(obstacles) = place_obstacles(cfg, n, basket, held_object, rng) {
+            return Ok(Scene { basket, obstacles });
+        }
+    }
+    bail!("could not place {n} obstacles without overlaps in {RESTARTS} attempts: region too small")
+}
+
+fn place_obstacles(cfg: &SceneConfig, n: usize, basket: [f64; 3], held_object: [f64; 3], rng: &mut impl Rng) -> Option<Vec<Obstacle>> {
     let basket_fp = footprint(basket, [BASKET_OUTER_HALF, BASKET_OUTER_HALF, 0.0]);
     let mut obstacles: Vec<Obstacle> = Vec::with_capacity(n);
-    for k in 0..n {
+    for _ in 0..n {
         let mut placed = false;
-        for _ in 0..MAX_TRIES {
+        for _ in 0..TRIES_PER_OBSTACLE {
             let half = match cfg.random_obstacle_sizes {
                 Some([lo, hi]) => std::array::from_fn(|i| rng.gen_range(lo[i]..=hi[i])),
                 None => cfg.obstacle_half_size,
@@ -101,10 +112,10 @@ pub fn sample(cfg: &SceneConfig, n: usize, held_object: [f64; 3], rng: &mut impl
             break;
         }
         if !placed {
-            bail!("could not place obstacle {} of {n} without overlaps in {MAX_TRIES} tries: region too small", k + 1);
+            return None;
         }
     }
-    Ok(Scene { basket, obstacles })
+    Some(obstacles)
 }
 
 #[cfg(test)]

@@ -1,0 +1,30 @@
+//! The action box is safe by construction: for 10,000 random actions the commanded trajectory,
+//! posed kinematically at sampled instants with the object in the hand, touches neither the
+//! torso, the table, the right arm nor the arm itself.
+mod common;
+use safethrow::task::env::finger_closed;
+use safethrow::task::objects::ObjectKind;
+
+#[test]
+fn ten_thousand_random_actions_stay_clear_of_the_robot_and_table() {
+    let mut env = common::env();
+    let kernel = env.kernel().clone();
+    let action_box = env.action_box().clone();
+    let mut rng = common::rng(11);
+    for object in [ObjectKind::Milk, ObjectKind::Sneaker] {
+        let finger = finger_closed(object);
+        let sim = env.sim(object).unwrap();
+        let actions = if object == ObjectKind::Milk { 10_000 } else { 2_000 };
+        for n in 0..actions {
+            let a = common::random_action(&mut rng);
+            let p = action_box.params(&a).unwrap();
+            for i in 0..=12 {
+                let t = p.duration * i as f64 / 12.0;
+                let (q, _) = kernel.setpoint(&p, t);
+                if let Some((g1, g2)) = sim.kinematic_collision(&q, finger) {
+                    panic!("{object} action #{n} {a:?} at t = {t:.3} s: {g1} touches {g2}");
+                }
+            }
+        }
+    }
+}
