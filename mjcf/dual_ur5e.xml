@@ -37,7 +37,7 @@
     </default>
     <default class="gripper">
       <geom group="3" density="0" rgba="0.15 0.15 0.15 1"/>
-      <joint type="slide" axis="0 1 0" range="0 0.07" armature="0.01" damping="2"/>
+      <joint type="slide" axis="0 1 0" range="0 0.07" armature="0.01" damping="5"/>
       <position kp="300" ctrlrange="0 0.07" forcerange="-125 125"/>
     </default>
     <default class="torso">
@@ -93,16 +93,16 @@
                       <inertial mass="0.825" pos="0 0 0.06" diaginertia="0.0028 0.0028 0.0012"/>
                       <geom name="left_gripper_body_col" type="cylinder" size="0.05 0.04" pos="0 0 0.04"/>
                       <geom name="left_gripper_palm_col" type="box" size="0.03 0.075 0.02" pos="0 0 0.1"/>
-                      <site name="left_grasp" pos="0 0 0.18" size="0.01" rgba="0 1 0 1" group="4"/>
-                      <body name="left_finger_a" pos="0 0.01 0.18" gravcomp="1">
+                      <site name="left_grasp" pos="0 0 0.2" size="0.01" rgba="0 1 0 1" group="4"/>
+                      <body name="left_finger_a" pos="0 0.01 0.16" gravcomp="1">
                         <inertial mass="0.1" pos="0 0.008 0" diaginertia="0.0001 0.0001 0.00003"/>
                         <joint name="left_finger_a"/>
-                        <geom name="left_finger_a_col" type="box" size="0.022 0.008 0.06" pos="0 0.008 0"/>
+                        <geom name="left_finger_a_col" type="box" size="0.022 0.008 0.04" pos="0 0.008 0"/>
                       </body>
-                      <body name="left_finger_b" pos="0 -0.01 0.18" gravcomp="1">
+                      <body name="left_finger_b" pos="0 -0.01 0.16" gravcomp="1">
                         <inertial mass="0.1" pos="0 -0.008 0" diaginertia="0.0001 0.0001 0.00003"/>
                         <joint name="left_finger_b" axis="0 -1 0"/>
-                        <geom name="left_finger_b_col" type="box" size="0.022 0.008 0.06" pos="0 -0.008 0"/>
+                        <geom name="left_finger_b_col" type="box" size="0.022 0.008 0.04" pos="0 -0.008 0"/>
                       </body>
                     </body>
                   </body>
@@ -137,8 +137,8 @@
                     <body name="right_gripper" pos="0 0 0.0996" childclass="gripper">
                       <geom name="right_gripper_body_col" type="cylinder" size="0.05 0.04" pos="0 0 0.04"/>
                       <geom name="right_gripper_palm_col" type="box" size="0.03 0.075 0.02" pos="0 0 0.1"/>
-                      <geom name="right_finger_a_col" type="box" size="0.022 0.008 0.06" pos="0 0.045 0.18"/>
-                      <geom name="right_finger_b_col" type="box" size="0.022 0.008 0.06" pos="0 -0.045 0.18"/>
+                      <geom name="right_finger_a_col" type="box" size="0.022 0.008 0.04" pos="0 0.045 0.16"/>
+                      <geom name="right_finger_b_col" type="box" size="0.022 0.008 0.04" pos="0 -0.045 0.16"/>
                     </body>
                   </body>
                 </body>

@@ -108,7 +108,7 @@ impl Default for SimConfig {
 
 impl Default for ActionBoxConfig {
     fn default() -> Self {
-        Self { pan_start_halfwidth: 0.35, pan_end_halfwidth: 0.35, release_fraction_halfwidth: 0.2, duration_halfwidth: 0.15 }
+        Self { pan_start_halfwidth: 0.35, pan_end_halfwidth: 0.35, release_fraction_halfwidth: 0.1, duration_halfwidth: 0.15 }
     }
 }
 
@@ -117,11 +117,11 @@ impl Default for SceneConfig {
         Self {
             basket_x: [1.0, 1.8],
             basket_y: [0.0, 0.8],
-            region_x: [0.85, 2.15],
+            region_x: [0.8, 2.1],
             region_y: [-0.4, 1.2],
             obstacle_half_size: [0.2, 0.2, 0.6],
             random_obstacle_sizes: None,
-            obstacle_gap: 0.05,
+            obstacle_gap: 0.03,
             basket_gap: 0.03,
         }
     }

@@ -37,6 +37,9 @@ fn free_flight_after_release_is_a_parabola_with_g() {
     for i in 0..20 {
         env.reset(100 + i, ObjectKind::Milk, 0).unwrap();
         let o = env.step(&common::random_action(&mut rng), true).unwrap();
+        if o.arm_contact_after_release > 0.0 {
+            continue;
+        }
         let trace = o.trace.unwrap();
         // Flight: from 30 ms after release (fingers clear) until 20 ms before the first touch.
         let touch_t = trace.iter().find(|p| p.pos == o.landing).map(|p| p.t).unwrap_or(f64::INFINITY);
@@ -88,6 +91,22 @@ fn chosen_timestep_matches_a_one_millisecond_reference() {
     diffs.sort_by(f64::total_cmp);
     let median = diffs[n as usize / 2];
     let agreement = same_verdict as f64 / n as f64;
+    println!("timestep {} s vs 1 ms over {n} throws: landed verdict agrees on {agreement:.3}, median landing difference {median:.4} m", fast.config().sim.timestep);
     assert!(agreement >= 0.95, "landed verdicts agree on only {agreement:.3}");
     assert!(median <= 0.02, "median landing-point difference {median:.4} m");
+}
+
+#[test]
+fn the_training_object_leaves_the_hand_cleanly() {
+    // The fingers open sideways at release and the hand is braking by then, so the object must
+    // not touch the gripper again (the sneaker, 100 mm wide in a 140 mm stroke, sometimes does).
+    let mut env = common::env();
+    let mut rng = common::rng(6);
+    let n = 300;
+    let mut touched = 0;
+    for i in 0..n {
+        env.reset(200 + i, ObjectKind::Milk, 0).unwrap();
+        touched += (env.step(&common::random_action(&mut rng), false).unwrap().arm_contact_after_release > 0.0) as usize;
+    }
+    assert!(touched * 100 <= 3 * n as usize, "{touched} of {n} throws touched the gripper after release");
 }

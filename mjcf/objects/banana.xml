@@ -4,7 +4,7 @@
      the home keyframe's gripper holds it, so the grasp weld is satisfied at qpos0. -->
 <mujoco>
   <worldbody>
-    <body name="object" pos="-0.718602 0.456070 1.628234" quat="-0.049179 0.178023 -0.008909 -0.982756">
+    <body name="object" pos="-0.725582 0.456770 1.646964" quat="-0.049179 0.178023 -0.008909 -0.982756">
       <freejoint name="object_free"/>
       <geom name="object_mid" type="capsule" size="0.019 0.03" euler="0 1.5707963 0" mass="0.026" rgba="0.95 0.85 0.2 1"/>
       <geom name="object_end_a" type="capsule" size="0.017 0.025" pos="0.058 0 0.012" euler="0 1.2217305 0" mass="0.02" rgba="0.95 0.85 0.2 1"/>
@@ -13,6 +13,6 @@
   </worldbody>
   <equality>
     <!-- The grasp: held at the gripper's grasp site; switched off (eq_active = 0) at release. -->
-    <weld name="grasp" body1="left_gripper" body2="object" relpose="0 0 0.18 1 0 0 0" solref="0.004 1"/>
+    <weld name="grasp" body1="left_gripper" body2="object" relpose="0 0 0.2 1 0 0 0" solref="0.004 1"/>
   </equality>
 </mujoco>

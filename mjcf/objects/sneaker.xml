@@ -4,7 +4,7 @@
      the home keyframe's gripper holds it, so the grasp weld is satisfied at qpos0. -->
 <mujoco>
   <worldbody>
-    <body name="object" pos="-0.718602 0.456070 1.628234" quat="-0.049179 0.178023 -0.008909 -0.982756">
+    <body name="object" pos="-0.725582 0.456770 1.646964" quat="-0.049179 0.178023 -0.008909 -0.982756">
       <freejoint name="object_free"/>
       <geom name="object_sole" type="box" size="0.145 0.05 0.015" pos="0 0 -0.04" mass="0.12" rgba="0.9 0.9 0.9 1"/>
       <geom name="object_heel" type="box" size="0.075 0.045 0.04" pos="-0.07 0 0.015" mass="0.12" rgba="0.2 0.3 0.7 1"/>
@@ -13,6 +13,6 @@
   </worldbody>
   <equality>
     <!-- The grasp: held at the gripper's grasp site; switched off (eq_active = 0) at release. -->
-    <weld name="grasp" body1="left_gripper" body2="object" relpose="0 0 0.18 1 0 0 0" solref="0.004 1"/>
+    <weld name="grasp" body1="left_gripper" body2="object" relpose="0 0 0.2 1 0 0 0" solref="0.004 1"/>
   </equality>
 </mujoco>

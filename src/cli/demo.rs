@@ -19,6 +19,17 @@ pub enum What {
         noise: f64,
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// Start pose (6 comma-separated joint angles, rad) instead of the shipped one.
+        #[arg(long, allow_hyphen_values = true)]
+        start: Option<String>,
+        /// End pose (6 comma-separated joint angles, rad) instead of the shipped one.
+        #[arg(long, allow_hyphen_values = true)]
+        end: Option<String>,
+        /// Motion duration (s) and release time into the motion (s).
+        #[arg(long)]
+        duration: Option<f64>,
+        #[arg(long)]
+        release: Option<f64>,
     },
     /// Fit the kernel from the configured demonstration and show it with the action box.
     Kernel {
@@ -29,8 +40,16 @@ pub enum What {
 
 pub fn run(cfg: Config, what: What) -> Result<()> {
     match what {
-        What::Synthesize { out, noise, seed } => {
-            let spec = SynthSpec::shipped();
+        What::Synthesize { out, noise, seed, start, end, duration, release } => {
+            let mut spec = SynthSpec::shipped();
+            if let Some(s) = start {
+                spec.start = parse_pose(&s)?;
+            }
+            if let Some(s) = end {
+                spec.end = parse_pose(&s)?;
+            }
+            spec.duration = duration.unwrap_or(spec.duration);
+            spec.release = release.unwrap_or(spec.release);
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
             let demo = spec.sample(noise, 0.0, &mut rng);
             let comment = format!(
@@ -60,4 +79,12 @@ pub fn run(cfg: Config, what: What) -> Result<()> {
             }
         }
     }
+}
+
+fn parse_pose(s: &str) -> Result<[f64; 6]> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>().map_err(|_| anyhow::anyhow!("pose component '{p}' is not a number")))
+        .collect::<Result<_>>()?;
+    v.try_into().map_err(|v: Vec<f64>| anyhow::anyhow!("a pose needs 6 joint angles, got {}", v.len()))
 }

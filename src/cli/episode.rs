@@ -67,6 +67,7 @@ pub fn run(cfg: Config, args: Args) -> Result<()> {
             "d_g": outcome.d_g,
             "d_g_start": outcome.d_g_start,
             "d_r": outcome.d_r,
+            "arm_contact_after_release": outcome.arm_contact_after_release,
             "landing": outcome.landing,
             "final_pos": outcome.final_pos,
             "release": outcome.release,

@@ -6,7 +6,8 @@ use crate::task::scene::{BASKET_INNER_HALF, Scene};
 use anyhow::{Context, Result};
 use std::path::Path;
 
-const CELL_PX: usize = 32;
+/// Pixels per metre of the placement region: the picture keeps the region's aspect ratio.
+const PX_PER_M: f64 = 600.0;
 
 fn colour(v: f64, scale: f64) -> [u8; 3] {
     let t = (v / scale).clamp(-1.0, 1.0);
@@ -20,20 +21,20 @@ fn colour(v: f64, scale: f64) -> [u8; 3] {
 
 pub fn write_pfr_png(field: &[Vec<f64>], scene_cfg: &SceneConfig, scene: &Scene, path: &Path) -> Result<()> {
     let m = field.len();
-    let (w, h) = (m * CELL_PX, m * CELL_PX);
+    let (x0, x1) = (scene_cfg.region_x[0], scene_cfg.region_x[1]);
+    let (y0, y1) = (scene_cfg.region_y[0], scene_cfg.region_y[1]);
+    let (w, h) = (((y1 - y0) * PX_PER_M).round() as usize, ((x1 - x0) * PX_PER_M).round() as usize);
     let scale = field.iter().flatten().fold(0.0f64, |a, &v| a.max(v.abs())).max(1e-9);
     let mut img = vec![0u8; w * h * 3];
     // Pixel (px, py): py = 0 is the far edge (largest x), px = 0 the leftmost (largest y).
     for py in 0..h {
         for px in 0..w {
-            let row = m - 1 - py / CELL_PX;
-            let col = m - 1 - px / CELL_PX;
+            let row = m - 1 - (py * m / h).min(m - 1);
+            let col = m - 1 - (px * m / w).min(m - 1);
             let c = colour(field[row][col], scale);
             img[(py * w + px) * 3..(py * w + px) * 3 + 3].copy_from_slice(&c);
         }
     }
-    let (x0, x1) = (scene_cfg.region_x[0], scene_cfg.region_x[1]);
-    let (y0, y1) = (scene_cfg.region_y[0], scene_cfg.region_y[1]);
     let to_px = |x: f64, y: f64| -> (f64, f64) { ((y1 - y) / (y1 - y0) * w as f64, (x1 - x) / (x1 - x0) * h as f64) };
     let mut rect = |cx: f64, cy: f64, hx: f64, hy: f64, c: [u8; 3]| {
         let (pa, pb) = (to_px(cx + hx, cy + hy), to_px(cx - hx, cy - hy));

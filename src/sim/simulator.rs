@@ -19,6 +19,8 @@ pub struct ContactFlags {
     pub object_touch: bool,
     /// The object touches the floor (outside the basket: the basket has its own bottom).
     pub object_on_floor: bool,
+    /// The object touches the throwing arm or its gripper.
+    pub object_arm: bool,
 }
 
 pub struct Simulator {
@@ -212,6 +214,9 @@ impl Simulator {
             }
             if pair(GeomKind::Object, GeomKind::Floor) {
                 flags.object_on_floor = true;
+            }
+            if pair(GeomKind::Object, GeomKind::Arm) {
+                flags.object_arm = true;
             }
         }
         flags

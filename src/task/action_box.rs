@@ -99,7 +99,10 @@ mod tests {
         let k = kernel();
         let b = ActionBox::new(&k, &ActionBoxConfig::default()).unwrap();
         let p = b.params(&[0.0; 4]).unwrap();
-        assert_eq!(p, k.demo);
+        // t_r is mapped through the fraction t_r/θ, so it comes back to within rounding.
+        for (x, y) in p.as_array().iter().zip(k.demo.as_array()) {
+            assert!((x - y).abs() < 1e-12, "{p:?} vs {:?}", k.demo);
+        }
     }
 
     #[test]

@@ -97,7 +97,7 @@ impl SynthSpec {
             start: [-0.1, -2.0, -1.5, w, w, w],
             end: [0.1, -1.45, -0.55, w, w, w],
             duration: 0.75,
-            release: 0.4125,
+            release: 0.525,
             rest: 0.3,
             rate_hz: 500.0,
         }

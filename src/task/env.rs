@@ -155,6 +155,7 @@ fn run_throw(
     let mut release: Option<Release> = None;
     let mut landing: Option<[f64; 3]> = None;
     let mut collision = false;
+    let mut arm_contact = 0.0f64;
     let mut rest_time = 0.0;
     let mut steps = 0usize;
     let mut trace = want_trace.then(Vec::new);
@@ -178,6 +179,9 @@ fn run_throw(
         collision |= flags.obstacle_hit;
         let Some(rel) = &release else { continue };
         let pos = sim.object_pos();
+        if flags.object_arm {
+            arm_contact = arm_contact.max(t - rel.t);
+        }
         if landing.is_none() && flags.object_touch {
             landing = Some(pos);
         }
@@ -223,6 +227,7 @@ fn run_throw(
         d_g,
         d_g_start,
         d_r: reward::d_r(d_g, d_g_start),
+        arm_contact_after_release: arm_contact,
         landing: landing.unwrap_or(final_pos),
         final_pos,
         release: release.unwrap_or(Release { t: f64::NAN, pos: final_pos, vel: [0.0; 3] }),

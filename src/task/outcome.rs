@@ -30,6 +30,9 @@ pub struct ThrowOutcome {
     pub d_g: f64,
     pub d_g_start: f64,
     pub d_r: f64,
+    /// Seconds after release during which the object still touched the arm or gripper (a clean
+    /// release leaves the hand at once).
+    pub arm_contact_after_release: f64,
     /// Where the object first touched something after release (its final position if never).
     pub landing: [f64; 3],
     pub final_pos: [f64; 3],

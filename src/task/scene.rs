@@ -19,7 +19,7 @@ const FIXTURES: [[f64; 4]; 3] = [[0.35, 0.75, -0.45, 0.45], [-0.12, 0.12, -0.15,
 /// Radius of a sphere that contains any held object around its centre (m).
 const HELD_OBJECT_RADIUS: f64 = 0.16;
 const TRIES_PER_OBSTACLE: usize = 1_000;
-const RESTARTS: usize = 100;
+const RESTARTS: usize = 1_000;
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Obstacle {
