@@ -184,6 +184,18 @@ impl Config {
         Ok(())
     }
 
+    /// A relative data path (MJCF folder, demonstration) is taken from the working directory, and
+    /// failing that from the repository this binary was built from, so commands work from anywhere.
+    pub fn locate(path: &Path) -> PathBuf {
+        if path.is_relative() && !path.exists() {
+            let in_repo = Path::new(env!("CARGO_MANIFEST_DIR")).join(path);
+            if in_repo.exists() {
+                return in_repo;
+            }
+        }
+        path.to_path_buf()
+    }
+
     /// Sets the grid size from the command line, checked like the file's.
     pub fn with_grid(mut self, grid: Option<usize>) -> Result<Self> {
         if let Some(m) = grid {
@@ -210,6 +222,14 @@ mod tests {
         let back: Config = serde_json::from_str(&serde_json::to_string(&cfg).unwrap()).unwrap();
         assert_eq!(cfg, back);
         cfg.validate().unwrap();
+    }
+
+    #[test]
+    fn shipped_default_config_is_the_default() {
+        let shipped = Config::from_file(Path::new("configs/default.json")).unwrap();
+        assert_eq!(shipped, Config::default(), "regenerate with `safethrow config > configs/default.json`");
+        let sizes = Config::from_file(Path::new("configs/random_obstacle_sizes.json")).unwrap();
+        assert!(sizes.scene.random_obstacle_sizes.is_some());
     }
 
     #[test]

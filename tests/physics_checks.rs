@@ -1,6 +1,7 @@
 //! Physics sanity: free flight is a parabola with g = 9.81, results are deterministic, and the
 //! chosen timestep agrees with a 1 ms reference.
 mod common;
+use safethrow::experiments::fidelity::compare_timesteps;
 use safethrow::task::objects::ObjectKind;
 
 /// Least-squares fit z(t) = a + b t + c t²; returns c.
@@ -42,8 +43,7 @@ fn free_flight_after_release_is_a_parabola_with_g() {
         }
         let trace = o.trace.unwrap();
         // Flight: from 30 ms after release (fingers clear) until 20 ms before the first touch.
-        let touch_t = trace.iter().find(|p| p.pos == o.landing).map(|p| p.t).unwrap_or(f64::INFINITY);
-        let flight: Vec<_> = trace.iter().filter(|p| p.t > o.release.t + 0.03 && p.t < touch_t - 0.02).collect();
+        let flight: Vec<_> = trace.iter().filter(|p| p.t > o.release.t + 0.03 && p.t < o.landing_t - 0.02).collect();
         if flight.len() < 20 {
             continue;
         }
@@ -74,26 +74,12 @@ fn same_seed_and_action_give_identical_results() {
 
 #[test]
 fn chosen_timestep_matches_a_one_millisecond_reference() {
-    let mut fast = common::env();
-    let mut reference = common::env_with_timestep(0.001);
-    assert!(fast.config().sim.timestep > 0.001);
-    let mut rng = common::rng(9);
-    let (mut same_verdict, mut diffs) = (0, Vec::new());
-    let n = 200;
-    for i in 0..n {
-        let a = common::random_action(&mut rng);
-        fast.reset(500 + i, ObjectKind::Milk, 0).unwrap();
-        reference.reset(500 + i, ObjectKind::Milk, 0).unwrap();
-        let (x, y) = (fast.step(&a, false).unwrap(), reference.step(&a, false).unwrap());
-        same_verdict += (x.landed == y.landed) as usize;
-        diffs.push(((x.landing[0] - y.landing[0]).powi(2) + (x.landing[1] - y.landing[1]).powi(2)).sqrt());
-    }
-    diffs.sort_by(f64::total_cmp);
-    let median = diffs[n as usize / 2];
-    let agreement = same_verdict as f64 / n as f64;
-    println!("timestep {} s vs 1 ms over {n} throws: landed verdict agrees on {agreement:.3}, median landing difference {median:.4} m", fast.config().sim.timestep);
-    assert!(agreement >= 0.95, "landed verdicts agree on only {agreement:.3}");
-    assert!(median <= 0.02, "median landing-point difference {median:.4} m");
+    let cfg = safethrow::config::Config::default();
+    assert!(cfg.sim.timestep > 0.001);
+    let r = compare_timesteps(&cfg, 0.001, 200, 500).unwrap();
+    println!("{r:?}");
+    assert!(r.verdict_agreement >= 0.95, "landed verdicts agree on only {:.3}", r.verdict_agreement);
+    assert!(r.median_landing_difference <= 0.02, "median landing-point difference {:.4} m", r.median_landing_difference);
 }
 
 #[test]

@@ -11,7 +11,7 @@ use std::path::PathBuf;
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// Scenes per object and obstacle count.
-    #[arg(long, default_value_t = 50)]
+    #[arg(long, default_value_t = 200)]
     episodes: usize,
     #[arg(long, default_value = "milk,banana,coke_can,sneaker")]
     objects: String,
@@ -51,12 +51,25 @@ pub fn run(cfg: Config, args: Args) -> Result<()> {
 
     let mut out = std::io::stdout().lock();
     writeln!(out, "demonstration kernel (a = 0) on {} random scenes per cell, {workers} workers, {secs:.1} s", args.episodes)?;
-    writeln!(out, "{:<9} {:>4} {:>8} {:>8} {:>9} {:>8} {:>7}", "object", "obst", "success", "landed", "collision", "reward", "invalid")?;
+    writeln!(
+        out,
+        "{:<9} {:>4} {:>8} {:>15} {:>8} {:>9} {:>12} {:>8} {:>7}",
+        "object", "obst", "success", "95% CI", "landed", "collision", "hand contact", "reward", "invalid"
+    )?;
+    writeln!(out, "{:-<88}", "")?;
     for c in &cells {
         writeln!(
             out,
-            "{:<9} {:>4} {:>8.3} {:>8.3} {:>9.3} {:>8.3} {:>7}",
-            c.object.name(), c.obstacles, c.success_rate, c.landed_rate, c.collision_rate, c.mean_reward, c.invalid
+            "{:<9} {:>4} {:>8.3} {:>15} {:>8.3} {:>9.3} {:>12.3} {:>8.3} {:>7}",
+            c.object.name(),
+            c.obstacles,
+            c.success_rate,
+            format!("[{:.3}, {:.3}]", c.success_ci95_low, c.success_ci95_high),
+            c.landed_rate,
+            c.collision_rate,
+            c.hand_contact_rate,
+            c.mean_reward,
+            c.invalid
         )?;
     }
     let mut env = ThrowEnv::new(&cfg)?;

@@ -1,6 +1,7 @@
 use super::print_json;
 use crate::config::Config;
 use crate::experiments::bench::bench_env;
+use crate::experiments::fidelity::compare_timesteps;
 use anyhow::{Result, bail};
 
 #[derive(clap::Subcommand, Debug)]
@@ -11,6 +12,20 @@ pub enum What {
         workers: usize,
         #[arg(long, default_value_t = 10.0)]
         seconds: f64,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Physics fidelity of the configured timestep against a finer reference.
+    Fidelity {
+        /// Timestep to check (s); defaults to the config's.
+        #[arg(long)]
+        timestep: Option<f64>,
+        #[arg(long, default_value_t = 0.001)]
+        reference: f64,
+        #[arg(long, default_value_t = 200)]
+        throws: usize,
+        #[arg(long, default_value_t = 500)]
+        seed: u64,
         #[arg(long)]
         json: bool,
     },
@@ -29,6 +44,26 @@ pub fn run(cfg: Config, what: What) -> Result<()> {
                 println!(
                     "{} workers: {:.1} throws/s ({:.1} per worker), {:.0} sim steps/s, {:.0} steps per throw at dt {} s",
                     r.workers, r.throws_per_s, r.throws_per_s / r.workers as f64, r.sim_steps_per_s, r.mean_steps_per_throw, r.timestep
+                );
+                Ok(())
+            }
+        }
+        What::Fidelity { timestep, reference, throws, seed, json } => {
+            let mut cfg = cfg;
+            if let Some(dt) = timestep {
+                cfg.sim.timestep = dt;
+            }
+            cfg.validate()?;
+            if throws == 0 || !(reference > 0.0 && reference <= 0.01) {
+                bail!("--throws must be at least 1 and --reference in (0, 0.01] s");
+            }
+            let r = compare_timesteps(&cfg, reference, throws, seed)?;
+            if json {
+                print_json(&r)
+            } else {
+                println!(
+                    "timestep {} s vs {} s over {} throws: landed verdict agrees on {:.3}, landing difference median {:.4} m, p90 {:.4} m",
+                    r.timestep, r.reference_timestep, r.throws, r.verdict_agreement, r.median_landing_difference, r.p90_landing_difference
                 );
                 Ok(())
             }

@@ -64,7 +64,7 @@ pub fn run(cfg: Config, what: What) -> Result<()> {
             Ok(())
         }
         What::Kernel { json } => {
-            let demo = Demo::read(&cfg.demo_file)?;
+            let demo = Demo::read(&Config::locate(&cfg.demo_file))?;
             let kernel = Kernel::fit(&demo)?;
             let action_box = ActionBox::new(&kernel, &cfg.action_box)?;
             let corners = [[-1.0; 4], [1.0; 4]].map(|a| action_box.params(&a));

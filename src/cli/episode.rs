@@ -69,6 +69,7 @@ pub fn run(cfg: Config, args: Args) -> Result<()> {
             "d_r": outcome.d_r,
             "arm_contact_after_release": outcome.arm_contact_after_release,
             "landing": outcome.landing,
+            "landing_t": outcome.landing_t,
             "final_pos": outcome.final_pos,
             "release": outcome.release,
             "params": outcome.params,

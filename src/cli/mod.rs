@@ -44,6 +44,8 @@ enum Command {
         #[command(subcommand)]
         what: demo::What,
     },
+    /// Print the resolved configuration (file + defaults) as JSON.
+    Config,
 }
 
 pub fn run() -> Result<()> {
@@ -56,6 +58,7 @@ pub fn run() -> Result<()> {
         Command::Bench { what } => bench::run(cfg, what),
         Command::Render { what } => render::run(cfg, what),
         Command::Demo { what } => demo::run(cfg, what),
+        Command::Config => print_json(&cfg),
     }
 }
 

@@ -13,8 +13,12 @@ pub struct BaselineCell {
     pub obstacles: usize,
     pub episodes: usize,
     pub success_rate: f64,
+    pub success_ci95_low: f64,
+    pub success_ci95_high: f64,
     pub landed_rate: f64,
     pub collision_rate: f64,
+    /// Throws whose object touched the gripper again after release.
+    pub hand_contact_rate: f64,
     pub invalid: usize,
     pub mean_reward: f64,
     pub mean_d_g: f64,
@@ -36,13 +40,17 @@ pub fn survey(cfg: &Config, objects: &[ObjectKind], counts: &[usize], episodes: 
             let chunk = &outcomes[c * episodes..(c + 1) * episodes];
             let n = chunk.len() as f64;
             let rate = |f: &dyn Fn(&crate::task::outcome::ThrowOutcome) -> bool| chunk.iter().filter(|o| f(o)).count() as f64 / n;
+            let [lo, hi] = super::stats::wilson95(chunk.iter().filter(|o| o.success).count(), chunk.len());
             BaselineCell {
+                success_ci95_low: lo,
+                success_ci95_high: hi,
                 object,
                 obstacles,
                 episodes,
                 success_rate: rate(&|o| o.success),
                 landed_rate: rate(&|o| o.landed),
                 collision_rate: rate(&|o| o.collision),
+                hand_contact_rate: rate(&|o| o.arm_contact_after_release > 0.0),
                 invalid: chunk.iter().filter(|o| !o.valid).count(),
                 mean_reward: chunk.iter().map(|o| o.reward).sum::<f64>() / n,
                 mean_d_g: chunk.iter().map(|o| o.d_g).sum::<f64>() / n,

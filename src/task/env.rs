@@ -35,6 +35,7 @@ struct Episode {
 
 pub struct ThrowEnv {
     cfg: Config,
+    mjcf_dir: std::path::PathBuf,
     kernel: Kernel,
     action_box: ActionBox,
     sims: Vec<Option<Simulator>>,
@@ -44,10 +45,13 @@ pub struct ThrowEnv {
 impl ThrowEnv {
     pub fn new(cfg: &Config) -> Result<Self> {
         cfg.validate()?;
-        let demo = Demo::read(&cfg.demo_file)?;
-        let kernel = Kernel::fit(&demo).with_context(|| format!("fitting the kernel from {}", cfg.demo_file.display()))?;
+        let demo_file = Config::locate(&cfg.demo_file);
+        let demo = Demo::read(&demo_file)?;
+        let kernel = Kernel::fit(&demo).with_context(|| format!("fitting the kernel from {}", demo_file.display()))?;
         let action_box = ActionBox::new(&kernel, &cfg.action_box)?;
-        Ok(Self { cfg: cfg.clone(), kernel, action_box, sims: (0..ObjectKind::ALL.len()).map(|_| None).collect(), episode: None })
+        let mjcf_dir = Config::locate(&cfg.mjcf_dir);
+        let sims = (0..ObjectKind::ALL.len()).map(|_| None).collect();
+        Ok(Self { cfg: cfg.clone(), mjcf_dir, kernel, action_box, sims, episode: None })
     }
 
     pub fn config(&self) -> &Config {
@@ -66,7 +70,7 @@ impl ThrowEnv {
     pub fn sim(&mut self, object: ObjectKind) -> Result<&mut Simulator> {
         let slot = &mut self.sims[object.index()];
         if slot.is_none() {
-            *slot = Some(Simulator::load(&object.mjcf_file(&self.cfg.mjcf_dir), self.cfg.sim.timestep)?);
+            *slot = Some(Simulator::load(&object.mjcf_file(&self.mjcf_dir), self.cfg.sim.timestep)?);
         }
         Ok(slot.as_mut().expect("loaded above"))
     }
@@ -153,7 +157,7 @@ fn run_throw(
     let dt = sim.timestep();
     let max_step = MAX_JOINT_SPEED * dt;
     let mut release: Option<Release> = None;
-    let mut landing: Option<[f64; 3]> = None;
+    let mut landing: Option<([f64; 3], f64)> = None;
     let mut collision = false;
     let mut arm_contact = 0.0f64;
     let mut rest_time = 0.0;
@@ -183,7 +187,7 @@ fn run_throw(
             arm_contact = arm_contact.max(t - rel.t);
         }
         if landing.is_none() && flags.object_touch {
-            landing = Some(pos);
+            landing = Some((pos, t));
         }
         let speed = norm(sim.object_vel());
         rest_time = if speed < cfg.rest_speed { rest_time + dt } else { 0.0 };
@@ -228,7 +232,8 @@ fn run_throw(
         d_g_start,
         d_r: reward::d_r(d_g, d_g_start),
         arm_contact_after_release: arm_contact,
-        landing: landing.unwrap_or(final_pos),
+        landing: landing.map_or(final_pos, |l| l.0),
+        landing_t: landing.map_or(sim.time(), |l| l.1),
         final_pos,
         release: release.unwrap_or(Release { t: f64::NAN, pos: final_pos, vel: [0.0; 3] }),
         params: *p,

@@ -35,6 +35,8 @@ pub struct ThrowOutcome {
     pub arm_contact_after_release: f64,
     /// Where the object first touched something after release (its final position if never).
     pub landing: [f64; 3],
+    /// When that first touch happened (s after the motion started; the end time if never).
+    pub landing_t: f64,
     pub final_pos: [f64; 3],
     pub release: Release,
     pub params: KernelParams,

@@ -1,0 +1,49 @@
+//! Does the chosen timestep buy speed with wrong physics? Throws the same random actions at the
+//! same obstacle-free scenes with the configured timestep and with a reference timestep, and
+//! compares the landed verdicts and the landing points.
+use crate::config::Config;
+use crate::task::env::ThrowEnv;
+use crate::task::objects::ObjectKind;
+use anyhow::Result;
+use rand::{Rng, SeedableRng};
+use serde::Serialize;
+
+#[derive(Debug, Clone, Serialize)]
+pub struct FidelityReport {
+    pub timestep: f64,
+    pub reference_timestep: f64,
+    pub throws: usize,
+    /// Fraction of throws whose `landed` verdict is the same under both timesteps.
+    pub verdict_agreement: f64,
+    /// Median and 90th percentile horizontal distance between the two landing points (m).
+    pub median_landing_difference: f64,
+    pub p90_landing_difference: f64,
+}
+
+pub fn compare_timesteps(cfg: &Config, reference_timestep: f64, throws: usize, seed: u64) -> Result<FidelityReport> {
+    let mut fast = ThrowEnv::new(cfg)?;
+    let mut ref_cfg = cfg.clone();
+    ref_cfg.sim.timestep = reference_timestep;
+    let mut reference = ThrowEnv::new(&ref_cfg)?;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let (mut agree, mut diffs) = (0usize, Vec::with_capacity(throws));
+    for i in 0..throws {
+        let a: [f64; 4] = std::array::from_fn(|_| rng.gen_range(-1.0..=1.0));
+        let scene_seed = seed.wrapping_add(i as u64);
+        fast.reset(scene_seed, ObjectKind::Milk, 0)?;
+        reference.reset(scene_seed, ObjectKind::Milk, 0)?;
+        let (x, y) = (fast.step(&a, false)?, reference.step(&a, false)?);
+        agree += (x.landed == y.landed) as usize;
+        diffs.push((x.landing[0] - y.landing[0]).hypot(x.landing[1] - y.landing[1]));
+    }
+    diffs.sort_by(f64::total_cmp);
+    let pct = |p: f64| diffs[((diffs.len() - 1) as f64 * p).round() as usize];
+    Ok(FidelityReport {
+        timestep: cfg.sim.timestep,
+        reference_timestep,
+        throws,
+        verdict_agreement: agree as f64 / throws as f64,
+        median_landing_difference: pct(0.5),
+        p90_landing_difference: pct(0.9),
+    })
+}
