@@ -57,6 +57,7 @@ pub fn run(cfg: Config, args: Args) -> Result<()> {
             "action": action,
             "obs_epr": obs_epr,
             "pfr": pfr,
+            "kernel_block": env.kernel().demo.as_array(),
             "basket": scene.basket,
             "obstacles": scene.obstacles,
             "reward": outcome.reward,

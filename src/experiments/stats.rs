@@ -25,6 +25,6 @@ mod tests {
         assert!((lo - 0.4902).abs() < 1e-3 && (hi - 0.9433).abs() < 1e-3, "{lo} {hi}");
         assert_eq!(wilson95(0, 0), [0.0, 1.0]);
         let [lo, hi] = wilson95(0, 50);
-        assert!(lo == 0.0 && hi < 0.08);
+        assert!(lo < 1e-12 && (hi - 0.0713).abs() < 1e-3, "{lo} {hi}");
     }
 }

@@ -39,6 +39,8 @@ pub struct ThrowEnv {
     kernel: Kernel,
     action_box: ActionBox,
     sims: Vec<Option<Simulator>>,
+    /// Per object: where it waits in the gripper at the demonstration's start pose.
+    held_positions: Vec<Option<[f64; 3]>>,
     episode: Option<Episode>,
 }
 
@@ -51,7 +53,8 @@ impl ThrowEnv {
         let action_box = ActionBox::new(&kernel, &cfg.action_box)?;
         let mjcf_dir = Config::locate(&cfg.mjcf_dir);
         let sims = (0..ObjectKind::ALL.len()).map(|_| None).collect();
-        Ok(Self { cfg: cfg.clone(), mjcf_dir, kernel, action_box, sims, episode: None })
+        let held_positions = vec![None; ObjectKind::ALL.len()];
+        Ok(Self { cfg: cfg.clone(), mjcf_dir, kernel, action_box, sims, held_positions, episode: None })
     }
 
     pub fn config(&self) -> &Config {
@@ -75,22 +78,35 @@ impl ThrowEnv {
         Ok(slot.as_mut().expect("loaded above"))
     }
 
-    /// Where the object waits in the gripper at the demonstration's start pose.
+    /// Where the object waits in the gripper at the demonstration's start pose (computed once).
     fn held_object_position(&mut self, object: ObjectKind) -> Result<[f64; 3]> {
+        if let Some(p) = self.held_positions[object.index()] {
+            return Ok(p);
+        }
         let start = self.kernel.start_pose(&self.kernel.demo);
         let sim = self.sim(object)?;
         sim.reset();
         sim.set_arm_at_rest(&start, finger_closed(object));
         sim.grasp_object();
-        Ok(sim.object_pos())
+        let p = sim.object_pos();
+        self.held_positions[object.index()] = Some(p);
+        Ok(p)
     }
 
-    /// Draws a new scene from `seed` with `n_obstacles` obstacles.
+    /// Draws a new scene from `seed` with `n_obstacles` obstacles. Reuses the previous episode's
+    /// storage, so a reset allocates nothing after the first.
     pub fn reset(&mut self, seed: u64, object: ObjectKind, n_obstacles: usize) -> Result<()> {
         let held = self.held_object_position(object)?;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        let scene = scene::sample(&self.cfg.scene, n_obstacles, held, &mut rng)?;
-        self.episode = Some(Episode { object, scene, object_start: held });
+        let mut episode = self.episode.take().unwrap_or_else(|| Episode {
+            object,
+            scene: Scene { basket: [0.0; 3], obstacles: Vec::with_capacity(OBSTACLE_SLOTS) },
+            object_start: held,
+        });
+        scene::sample_into(&self.cfg.scene, n_obstacles, held, &mut rng, &mut episode.scene)?;
+        episode.object = object;
+        episode.object_start = held;
+        self.episode = Some(episode);
         Ok(())
     }
 
@@ -120,13 +136,14 @@ impl ThrowEnv {
     }
 
     /// One throw with action a ∈ [-1, 1]^4. The episode's scene stays, so it can be re-thrown.
+    /// Allocates nothing unless a trace is asked for.
     pub fn step(&mut self, action: &[f64; 4], trace: bool) -> Result<ThrowOutcome> {
         let params = self.action_box.params(action)?;
-        let episode = self.current()?.clone();
-        let kernel = self.kernel.clone();
-        let sim_cfg = self.cfg.sim.clone();
-        let sim = self.sim(episode.object)?;
-        Ok(run_throw(sim, &kernel, &params, &episode, &sim_cfg, trace))
+        let Self { cfg, kernel, sims, episode, .. } = self;
+        let episode = episode.as_ref().context("step before reset")?;
+        // reset() loaded this object's simulator.
+        let sim = sims[episode.object.index()].as_mut().context("step before reset")?;
+        Ok(run_throw(sim, kernel, &params, episode, &cfg.sim, trace))
     }
 }
 

@@ -69,22 +69,29 @@ fn footprint(centre: [f64; 3], half: [f64; 3]) -> [f64; 4] {
 
 /// Draws a scene with `n` obstacles. `held_object` is where the object waits in the gripper.
 pub fn sample(cfg: &SceneConfig, n: usize, held_object: [f64; 3], rng: &mut impl Rng) -> Result<Scene> {
+    let mut scene = Scene { basket: [0.0; 3], obstacles: Vec::with_capacity(OBSTACLE_SLOTS) };
+    sample_into(cfg, n, held_object, rng, &mut scene)?;
+    Ok(scene)
+}
+
+/// As [`sample`], reusing `scene`'s storage (no allocation once it holds OBSTACLE_SLOTS).
+pub fn sample_into(cfg: &SceneConfig, n: usize, held_object: [f64; 3], rng: &mut impl Rng, scene: &mut Scene) -> Result<()> {
     if n > OBSTACLE_SLOTS {
         bail!("{n} obstacles requested but the scene has only {OBSTACLE_SLOTS} obstacle slots");
     }
-    let basket = [rng.gen_range(cfg.basket_x[0]..=cfg.basket_x[1]), rng.gen_range(cfg.basket_y[0]..=cfg.basket_y[1]), 0.0];
+    scene.basket = [rng.gen_range(cfg.basket_x[0]..=cfg.basket_x[1]), rng.gen_range(cfg.basket_y[0]..=cfg.basket_y[1]), 0.0];
     // Greedy placement can paint itself into a corner; then start the obstacles over.
     for _ in 0..RESTARTS {
-        if let Some(obstacles) = place_obstacles(cfg, n, basket, held_object, rng) {
-            return Ok(Scene { basket, obstacles });
+        if place_obstacles(cfg, n, held_object, rng, scene) {
+            return Ok(());
         }
     }
     bail!("could not place {n} obstacles without overlaps in {RESTARTS} attempts: region too small")
 }
 
-fn place_obstacles(cfg: &SceneConfig, n: usize, basket: [f64; 3], held_object: [f64; 3], rng: &mut impl Rng) -> Option<Vec<Obstacle>> {
-    let basket_fp = footprint(basket, [BASKET_OUTER_HALF, BASKET_OUTER_HALF, 0.0]);
-    let mut obstacles: Vec<Obstacle> = Vec::with_capacity(n);
+fn place_obstacles(cfg: &SceneConfig, n: usize, held_object: [f64; 3], rng: &mut impl Rng, scene: &mut Scene) -> bool {
+    let basket_fp = footprint(scene.basket, [BASKET_OUTER_HALF, BASKET_OUTER_HALF, 0.0]);
+    scene.obstacles.clear();
     for _ in 0..n {
         let mut placed = false;
         for _ in 0..TRIES_PER_OBSTACLE {
@@ -102,20 +109,20 @@ fn place_obstacles(cfg: &SceneConfig, n: usize, basket: [f64; 3], held_object: [
             };
             if overlap(fp, basket_fp, cfg.basket_gap)
                 || FIXTURES.iter().any(|f| overlap(fp, *f, cfg.obstacle_gap))
-                || obstacles.iter().any(|o| overlap(fp, footprint(o.centre, o.half_size), cfg.obstacle_gap))
+                || scene.obstacles.iter().any(|o| overlap(fp, footprint(o.centre, o.half_size), cfg.obstacle_gap))
                 || !clear_of_object
             {
                 continue;
             }
-            obstacles.push(Obstacle { centre, half_size: half });
+            scene.obstacles.push(Obstacle { centre, half_size: half });
             placed = true;
             break;
         }
         if !placed {
-            return None;
+            return false;
         }
     }
-    Some(obstacles)
+    true
 }
 
 #[cfg(test)]
