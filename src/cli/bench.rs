@@ -12,6 +12,10 @@ pub enum What {
         workers: usize,
         #[arg(long, default_value_t = 10.0)]
         seconds: f64,
+        #[arg(long, default_value = "milk")]
+        object: String,
+        #[arg(long, default_value_t = 3)]
+        obstacles: usize,
         #[arg(long)]
         json: bool,
     },
@@ -33,17 +37,21 @@ pub enum What {
 
 pub fn run(cfg: Config, what: What) -> Result<()> {
     match what {
-        What::Env { workers, seconds, json } => {
+        What::Env { workers, seconds, object, obstacles, json } => {
             if workers == 0 || !(seconds > 0.0) {
                 bail!("--workers must be at least 1 and --seconds positive");
             }
-            let r = bench_env(&cfg, workers, seconds)?;
+            let r = bench_env(&cfg, workers, seconds, object.parse()?, obstacles)?;
             if json {
                 print_json(&r)
             } else {
                 println!(
                     "{} workers: {:.1} throws/s ({:.1} per worker), {:.0} sim steps/s, {:.0} steps per throw at dt {} s",
                     r.workers, r.throws_per_s, r.throws_per_s / r.workers as f64, r.sim_steps_per_s, r.mean_steps_per_throw, r.timestep
+                );
+                println!(
+                    "{} random throws ({}, {} obstacles): success {:.3}, collision {:.3}, hand contact after release {:.3}, invalid {}",
+                    r.throws, r.object, r.obstacles, r.success_rate, r.collision_rate, r.hand_contact_rate, r.invalid
                 );
                 Ok(())
             }

@@ -1,5 +1,6 @@
-//! `safethrow bench env`: throws per second. Workload: milk, 3 obstacles, a fresh random scene
-//! and a uniform random action in the box for every throw. Each worker owns its environment.
+//! `safethrow bench env`: throws per second. Workload (by default): milk, 3 obstacles, a fresh
+//! random scene and a uniform random action in the box for every throw. Each worker owns its
+//! environment. It also reports what those random throws did.
 use crate::config::Config;
 use crate::task::env::ThrowEnv;
 use crate::task::objects::ObjectKind;
@@ -18,45 +19,76 @@ pub struct EnvBench {
     pub sim_steps_per_s: f64,
     pub mean_steps_per_throw: f64,
     pub timestep: f64,
+    pub object: ObjectKind,
+    pub obstacles: usize,
+    pub success_rate: f64,
+    pub collision_rate: f64,
+    /// Throws whose object touched the gripper again after release.
+    pub hand_contact_rate: f64,
+    pub invalid: usize,
 }
 
-pub fn bench_env(cfg: &Config, workers: usize, seconds: f64) -> Result<EnvBench> {
+#[derive(Default, Clone, Copy)]
+struct Tally {
+    throws: usize,
+    steps: usize,
+    successes: usize,
+    collisions: usize,
+    hand_contacts: usize,
+    invalid: usize,
+    seconds: f64,
+}
+
+pub fn bench_env(cfg: &Config, workers: usize, seconds: f64, object: ObjectKind, obstacles: usize) -> Result<EnvBench> {
     let workers = workers.max(1);
     let wall = Duration::from_secs_f64(seconds);
-    let per: Vec<Result<(usize, usize, f64)>> = std::thread::scope(|s| {
+    let per: Vec<Result<Tally>> = std::thread::scope(|s| {
         let handles: Vec<_> = (0..workers)
             .map(|w| {
-                s.spawn(move || -> Result<(usize, usize, f64)> {
+                s.spawn(move || -> Result<Tally> {
                     let mut env = ThrowEnv::new(cfg)?;
                     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1000 + w as u64);
                     // Load the model before the clock starts.
-                    env.reset(rng.r#gen(), ObjectKind::Milk, 3)?;
+                    env.reset(rng.r#gen(), object, obstacles)?;
                     let start = Instant::now();
-                    let (mut throws, mut steps) = (0usize, 0usize);
+                    let mut t = Tally::default();
                     while start.elapsed() < wall {
-                        env.reset(rng.r#gen(), ObjectKind::Milk, 3)?;
+                        env.reset(rng.r#gen(), object, obstacles)?;
                         let a: [f64; 4] = std::array::from_fn(|_| rng.gen_range(-1.0..=1.0));
-                        steps += env.step(&a, false)?.steps;
-                        throws += 1;
+                        let o = env.step(&a, false)?;
+                        t.steps += o.steps;
+                        t.throws += 1;
+                        t.successes += o.success as usize;
+                        t.collisions += o.collision as usize;
+                        t.hand_contacts += (o.arm_contact_after_release > 0.0) as usize;
+                        t.invalid += !o.valid as usize;
                     }
-                    Ok((throws, steps, start.elapsed().as_secs_f64()))
+                    t.seconds = start.elapsed().as_secs_f64();
+                    Ok(t)
                 })
             })
             .collect();
         handles.into_iter().map(|h| h.join().unwrap_or_else(|_| Err(anyhow::anyhow!("a bench worker panicked")))).collect()
     });
     let per = per.into_iter().collect::<Result<Vec<_>>>()?;
-    let elapsed = per.iter().map(|p| p.2).fold(0.0, f64::max);
-    let throws: usize = per.iter().map(|p| p.0).sum();
-    let steps: usize = per.iter().map(|p| p.1).sum();
+    let elapsed = per.iter().map(|p| p.seconds).fold(0.0, f64::max);
+    let sum = |f: fn(&Tally) -> usize| per.iter().map(f).sum::<usize>();
+    let throws = sum(|t| t.throws);
+    let rate = |n: usize| n as f64 / throws.max(1) as f64;
     Ok(EnvBench {
         workers,
         seconds: elapsed,
         throws,
         throws_per_s: throws as f64 / elapsed,
-        per_worker: per.iter().map(|p| p.0 as f64 / p.2).collect(),
-        sim_steps_per_s: steps as f64 / elapsed,
-        mean_steps_per_throw: steps as f64 / throws.max(1) as f64,
+        per_worker: per.iter().map(|t| t.throws as f64 / t.seconds).collect(),
+        sim_steps_per_s: sum(|t| t.steps) as f64 / elapsed,
+        mean_steps_per_throw: rate(sum(|t| t.steps)),
         timestep: cfg.sim.timestep,
+        object,
+        obstacles,
+        success_rate: rate(sum(|t| t.successes)),
+        collision_rate: rate(sum(|t| t.collisions)),
+        hand_contact_rate: rate(sum(|t| t.hand_contacts)),
+        invalid: sum(|t| t.invalid),
     })
 }
