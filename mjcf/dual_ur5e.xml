@@ -41,7 +41,12 @@
       <position kp="300" ctrlrange="0 0.07" forcerange="-125 125"/>
     </default>
     <default class="torso">
-      <geom type="box" group="3" rgba="0.85 0.85 0.82 1"/>
+      <geom type="box" group="2" rgba="0.85 0.85 0.82 1"/>
+    </default>
+    <!-- Static geometry (the right arm): its primitives are both what it looks like and what it
+         collides as, so one visible geom each (group 2) instead of a visual/collision pair. -->
+    <default class="fixture">
+      <geom type="capsule" group="2" density="0" rgba="0.55 0.6 0.65 1"/>
     </default>
   </default>
 
@@ -56,6 +61,7 @@
       <!-- ===================== left UR5e (throwing arm) ===================== -->
       <body name="left_base" pos="0 0.25 0.99" quat="0 0 0 1" childclass="ur5e">
         <geom name="left_base_col" class="collision" type="cylinder" size="0.075 0.04" pos="0 0 0.04"/>
+        <geom class="visual" type="cylinder" size="0.075 0.04" pos="0 0 0.04"/>
         <body name="left_shoulder_link" gravcomp="1">
           <inertial mass="3.761" pos="0 -0.00193 0.13689" diaginertia="0.01044 0.01044 0.00677"/>
           <joint name="left_shoulder_pan" class="size3"/>
@@ -65,12 +71,14 @@
             <inertial mass="8.058" pos="-0.2125 0 0.11336" diaginertia="0.0145 0.1285 0.1285"/>
             <joint name="left_shoulder_lift" class="size3"/>
             <geom name="left_shoulder_lift_col" class="collision" type="cylinder" size="0.06 0.075" pos="0 0 0.07"/>
+            <geom class="visual" type="cylinder" size="0.06 0.075" pos="0 0 0.07"/>
             <geom name="left_upper_arm_col" class="collision" size="0.054" fromto="-0.05 0 0.138 -0.375 0 0.138"/>
             <geom class="visual" size="0.05" fromto="-0.05 0 0.138 -0.375 0 0.138"/>
             <body name="left_forearm_link" pos="-0.425 0 0" gravcomp="1">
               <inertial mass="2.846" pos="-0.2422 0 0.0265" diaginertia="0.00288 0.0379 0.0379"/>
               <joint name="left_elbow" class="size3_elbow"/>
               <geom name="left_elbow_col" class="collision" type="cylinder" size="0.05 0.07" pos="0 0 0.075"/>
+              <geom class="visual" type="cylinder" size="0.05 0.07" pos="0 0 0.075"/>
               <geom name="left_forearm_col" class="collision" size="0.04" fromto="-0.06 0 0.007 -0.35 0 0.007"/>
               <geom class="visual" size="0.038" fromto="-0.06 0 0.007 -0.35 0 0.007"/>
               <body name="left_wrist_1_link" pos="-0.3922 0 0" gravcomp="1">
@@ -87,22 +95,27 @@
                     <inertial mass="0.365" pos="0 0 0.09844" diaginertia="0.000195 0.000195 0.000292"/>
                     <joint name="left_wrist_3" class="size1"/>
                     <geom name="left_wrist_3_col" class="collision" type="cylinder" size="0.04 0.02" pos="0 0 0.075"/>
+                    <geom class="visual" type="cylinder" size="0.04 0.02" pos="0 0 0.075"/>
                     <site name="left_flange" pos="0 0 0.0996" size="0.01" rgba="1 0 0 1" group="4"/>
                     <!-- Two-finger parallel gripper, Robotiq 2F-140-like size, on the tool flange. -->
                     <body name="left_gripper" pos="0 0 0.0996" childclass="gripper" gravcomp="1">
                       <inertial mass="0.825" pos="0 0 0.06" diaginertia="0.0028 0.0028 0.0012"/>
                       <geom name="left_gripper_body_col" type="cylinder" size="0.05 0.04" pos="0 0 0.04"/>
+                      <geom class="visual" type="cylinder" size="0.05 0.04" pos="0 0 0.04" rgba="0.15 0.15 0.15 1"/>
                       <geom name="left_gripper_palm_col" type="box" size="0.03 0.075 0.02" pos="0 0 0.1"/>
+                      <geom class="visual" type="box" size="0.03 0.075 0.02" pos="0 0 0.1" rgba="0.15 0.15 0.15 1"/>
                       <site name="left_grasp" pos="0 0 0.2" size="0.01" rgba="0 1 0 1" group="4"/>
                       <body name="left_finger_a" pos="0 0.01 0.16" gravcomp="1">
                         <inertial mass="0.1" pos="0 0.008 0" diaginertia="0.0001 0.0001 0.00003"/>
                         <joint name="left_finger_a"/>
                         <geom name="left_finger_a_col" type="box" size="0.022 0.008 0.04" pos="0 0.008 0"/>
+                        <geom class="visual" type="box" size="0.022 0.008 0.04" pos="0 0.008 0" rgba="0.15 0.15 0.15 1"/>
                       </body>
                       <body name="left_finger_b" pos="0 -0.01 0.16" gravcomp="1">
                         <inertial mass="0.1" pos="0 -0.008 0" diaginertia="0.0001 0.0001 0.00003"/>
                         <joint name="left_finger_b" axis="0 -1 0"/>
                         <geom name="left_finger_b_col" type="box" size="0.022 0.008 0.04" pos="0 -0.008 0"/>
+                        <geom class="visual" type="box" size="0.022 0.008 0.04" pos="0 -0.008 0" rgba="0.15 0.15 0.15 1"/>
                       </body>
                     </body>
                   </body>
@@ -118,27 +131,27 @@
            upper arm hangs down on the outer side and the forearm points forward, clear of the throw.
            Each body's euler folds its joint angle into its DH frame: (alpha of the parent link, 0, q). -->
       <body name="right_base" pos="0 -0.25 0.99" quat="0 0 0 1" childclass="ur5e">
-        <geom name="right_base_col" class="collision" type="cylinder" size="0.075 0.04" pos="0 0 0.04"/>
+        <geom name="right_base_col" class="fixture" type="cylinder" size="0.075 0.04" pos="0 0 0.04"/>
         <body name="right_shoulder_link" euler="0 0 3.1415927">
-          <geom name="right_shoulder_col" class="collision" type="cylinder" size="0.06 0.07" pos="0 0 0.11"/>
+          <geom name="right_shoulder_col" class="fixture" type="cylinder" size="0.06 0.07" pos="0 0 0.11"/>
           <body name="right_upper_arm_link" pos="0 0 0.1625" euler="1.5707963 0 1.5707963">
-            <geom name="right_shoulder_lift_col" class="collision" type="cylinder" size="0.06 0.075" pos="0 0 0.07"/>
-            <geom name="right_upper_arm_col" class="collision" size="0.054" fromto="-0.05 0 0.138 -0.375 0 0.138"/>
+            <geom name="right_shoulder_lift_col" class="fixture" type="cylinder" size="0.06 0.075" pos="0 0 0.07"/>
+            <geom name="right_upper_arm_col" class="fixture" size="0.054" fromto="-0.05 0 0.138 -0.375 0 0.138"/>
             <body name="right_forearm_link" pos="-0.425 0 0" euler="0 0 1.5707963">
-              <geom name="right_elbow_col" class="collision" type="cylinder" size="0.05 0.07" pos="0 0 0.075"/>
-              <geom name="right_forearm_col" class="collision" size="0.04" fromto="-0.06 0 0.007 -0.35 0 0.007"/>
+              <geom name="right_elbow_col" class="fixture" type="cylinder" size="0.05 0.07" pos="0 0 0.075"/>
+              <geom name="right_forearm_col" class="fixture" size="0.04" fromto="-0.06 0 0.007 -0.35 0 0.007"/>
               <body name="right_wrist_1_link" pos="-0.3922 0 0" euler="0 0 -1.5707963">
-                <geom name="right_wrist_1_col" class="collision" size="0.04" fromto="0 0 0.02 0 0 0.11"/>
+                <geom name="right_wrist_1_col" class="fixture" size="0.04" fromto="0 0 0.02 0 0 0.11"/>
                 <body name="right_wrist_2_link" pos="0 0 0.1333" euler="1.5707963 0 -1.5707963">
-                  <geom name="right_wrist_2_col" class="collision" size="0.04" fromto="0 0 0.02 0 0 0.07"/>
+                  <geom name="right_wrist_2_col" class="fixture" size="0.04" fromto="0 0 0.02 0 0 0.07"/>
                   <body name="right_wrist_3_link" pos="0 0 0.0997" euler="-1.5707963 0 0">
-                    <geom name="right_wrist_3_col" class="collision" type="cylinder" size="0.04 0.02" pos="0 0 0.075"/>
+                    <geom name="right_wrist_3_col" class="fixture" type="cylinder" size="0.04 0.02" pos="0 0 0.075"/>
                     <site name="right_flange" pos="0 0 0.0996" size="0.01" group="4"/>
                     <body name="right_gripper" pos="0 0 0.0996" childclass="gripper">
-                      <geom name="right_gripper_body_col" type="cylinder" size="0.05 0.04" pos="0 0 0.04"/>
-                      <geom name="right_gripper_palm_col" type="box" size="0.03 0.075 0.02" pos="0 0 0.1"/>
-                      <geom name="right_finger_a_col" type="box" size="0.022 0.008 0.04" pos="0 0.045 0.16"/>
-                      <geom name="right_finger_b_col" type="box" size="0.022 0.008 0.04" pos="0 -0.045 0.16"/>
+                      <geom name="right_gripper_body_col" class="fixture" type="cylinder" size="0.05 0.04" pos="0 0 0.04"/>
+                      <geom name="right_gripper_palm_col" class="fixture" type="box" size="0.03 0.075 0.02" pos="0 0 0.1"/>
+                      <geom name="right_finger_a_col" class="fixture" type="box" size="0.022 0.008 0.04" pos="0 0.045 0.16"/>
+                      <geom name="right_finger_b_col" class="fixture" type="box" size="0.022 0.008 0.04" pos="0 -0.045 0.16"/>
                     </body>
                   </body>
                 </body>

@@ -28,6 +28,8 @@ fn every_object_throws_without_warnings() {
                 let o = env.step(&a, false).unwrap();
                 assert!(o.valid && o.warnings == 0, "{object} with {k} obstacles, action {a:?}: {} warnings", o.warnings);
                 assert!(o.release.t > 0.0 && o.release.t < o.params.duration);
+                // The position servos track the kernel closely (1.6° at the box's corners).
+                assert!(o.max_tracking_error < 0.05, "{object} {a:?}: tracking error {} rad", o.max_tracking_error);
             }
         }
     }

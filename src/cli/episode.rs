@@ -69,6 +69,7 @@ pub fn run(cfg: Config, args: Args) -> Result<()> {
             "d_g_start": outcome.d_g_start,
             "d_r": outcome.d_r,
             "arm_contact_after_release": outcome.arm_contact_after_release,
+            "max_tracking_error": outcome.max_tracking_error,
             "landing": outcome.landing,
             "landing_t": outcome.landing_t,
             "final_pos": outcome.final_pos,

@@ -177,6 +177,7 @@ fn run_throw(
     let mut landing: Option<([f64; 3], f64)> = None;
     let mut collision = false;
     let mut arm_contact = 0.0f64;
+    let mut tracking = 0.0f64;
     let mut rest_time = 0.0;
     let mut steps = 0usize;
     let mut trace = want_trace.then(Vec::new);
@@ -196,6 +197,12 @@ fn run_throw(
         sim.step();
         steps += 1;
         let t = sim.time();
+        if t <= p.duration {
+            let q_now = sim.arm_qpos();
+            for k in 0..6 {
+                tracking = tracking.max((q_now[k] - q_cmd[k]).abs());
+            }
+        }
         let flags = sim.contact_flags();
         collision |= flags.obstacle_hit;
         let Some(rel) = &release else { continue };
@@ -248,6 +255,7 @@ fn run_throw(
         d_g,
         d_g_start,
         d_r: reward::d_r(d_g, d_g_start),
+        max_tracking_error: tracking,
         arm_contact_after_release: arm_contact,
         landing: landing.map_or(final_pos, |l| l.0),
         landing_t: landing.map_or(sim.time(), |l| l.1),

@@ -267,8 +267,14 @@ mod tests {
     #[test]
     fn noisy_rtde_recording_with_drops_fits_close_to_the_clean_kernel() {
         let clean = fit(0.0, 0.0, 0);
+        let dir = std::env::temp_dir().join(format!("safethrow-rtde-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
         for seed in 1..4 {
-            let noisy = fit(2e-4, 0.1, seed);
+            // A 500 Hz RTDE-style file with joint noise and 10 % of the packets lost.
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let path = dir.join(format!("recording_{seed}.csv"));
+            SynthSpec::shipped().sample(2e-4, 0.1, &mut rng).write(&path, "test recording").unwrap();
+            let noisy = Kernel::fit(&Demo::read(&path).unwrap()).unwrap();
             let (a, b) = (clean.demo, noisy.demo);
             assert!((a.pan_start - b.pan_start).abs() < 2e-3 && (a.pan_end - b.pan_end).abs() < 2e-3, "{a:?} {b:?}");
             assert!((a.duration - b.duration).abs() < 0.02 && (a.release_time - b.release_time).abs() < 0.02, "{a:?} {b:?}");

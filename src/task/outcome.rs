@@ -30,6 +30,9 @@ pub struct ThrowOutcome {
     pub d_g: f64,
     pub d_g_start: f64,
     pub d_r: f64,
+    /// Largest gap between a commanded and the actual joint angle during the motion (rad): how
+    /// well the servos track the kernel.
+    pub max_tracking_error: f64,
     /// Seconds after release during which the object still touched the arm or gripper (a clean
     /// release leaves the hand at once).
     pub arm_contact_after_release: f64,
