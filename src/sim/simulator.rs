@@ -138,18 +138,35 @@ impl Simulator {
         self.data.mocap_pos_mut()[self.ids.basket_mocap] = [PARKED_X, -10.0, PARKED_Z];
     }
 
-    /// Puts obstacle slot `slot` at `centre` with half-size `half`. The size is written into the
-    /// model together with its bounding sphere and box, which MuJoCo's broad phase reads.
+    /// Puts obstacle slot `slot` at `centre` with half-size `half`. A new size is written into
+    /// the model together with everything MuJoCo's collision pipeline caches from it: the geom's
+    /// bounding sphere and box (broad phase) and the body's bounding-volume node (mid phase,
+    /// used against multi-geom objects such as the banana).
     pub fn set_obstacle(&mut self, slot: usize, centre: [f64; 3], half: [f64; 3]) {
         let g = self.ids.obstacle_geom[slot];
         if self.data.model().geom_size()[g] != half {
-            // SAFETY: a box geom's size, bounding radius and box are plain numbers read by the
-            // next collision pass; nothing else derives from them (the obstacle bodies are mocap,
-            // so mass and inertia do not matter).
+            let body = self.ids.obstacle_body[slot];
+            let aabb = [0.0, 0.0, 0.0, half[0], half[1], half[2]];
+            // SAFETY: these are plain numbers read by the next collision pass; nothing else derives
+            // from them (obstacles are mocap bodies, so mass and inertia do not matter). The
+            // obstacle geom is centred on its body and axis-aligned with it, so its box in the body
+            // frame is `aabb`; the node indices come from the model's own tables.
             let model = unsafe { self.data.model_mut() };
             model.geom_size_mut()[g] = half;
             model.geom_rbound_mut()[g] = (half[0] * half[0] + half[1] * half[1] + half[2] * half[2]).sqrt();
-            model.geom_aabb_mut()[g] = [0.0, 0.0, 0.0, half[0], half[1], half[2]];
+            model.geom_aabb_mut()[g] = aabb;
+            let first = model.body_bvhadr()[body];
+            let count = model.body_bvhnum()[body];
+            if first >= 0 {
+                for node in first as usize..(first + count) as usize {
+                    if model.bvh_nodeid()[node] == g as i32 {
+                        let raw = unsafe { model.ffi_mut() };
+                        for (k, v) in aabb.iter().enumerate() {
+                            unsafe { *raw.bvh_aabb.add(node * 6 + k) = *v };
+                        }
+                    }
+                }
+            }
         }
         self.data.mocap_pos_mut()[self.ids.obstacle_mocap[slot]] = centre;
     }

@@ -203,6 +203,9 @@ fn run_throw(
                 tracking = tracking.max((q_now[k] - q_cmd[k]).abs());
             }
         }
+        if sim.warning_count() > 0 {
+            break "mujoco_warning"; // MuJoCo may have reset the state: nothing after this is physics
+        }
         let flags = sim.contact_flags();
         collision |= flags.obstacle_hit;
         let Some(rel) = &release else { continue };

@@ -25,7 +25,9 @@ pub struct ThrowOutcome {
     pub collision: bool,
     /// False if MuJoCo raised a warning: such a throw is never scored.
     pub valid: bool,
-    /// The object's centre rests inside the basket's inner box.
+    /// The object's centre rests inside the basket's inner box. Once a collision is known the
+    /// episode stops after θ (the reward is 0 whatever follows), so a colliding throw that would
+    /// still have landed reports false.
     pub landed: bool,
     pub d_g: f64,
     pub d_g_start: f64,
