@@ -10,7 +10,7 @@
   <statistic center="0.9 0.2 0.6" extent="2.2"/>
   <visual>
     <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>
-    <global azimuth="200" elevation="-25"/>
+    <global azimuth="200" elevation="-25" offwidth="1280" offheight="960"/>
   </visual>
 
   <asset>

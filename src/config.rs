@@ -167,8 +167,23 @@ impl Config {
                 bail!("scene.{name} must be [min, max] with min < max, got {r:?}");
             }
         }
+        if s.basket_x[0] < s.region_x[0] || s.basket_x[1] > s.region_x[1] || s.basket_y[0] < s.region_y[0] || s.basket_y[1] > s.region_y[1] {
+            bail!("scene: the basket region must lie inside the placement region (the PFR grid covers only that)");
+        }
         if s.obstacle_half_size.iter().any(|&h| h <= 0.0) {
             bail!("scene.obstacle_half_size must be positive, got {:?}", s.obstacle_half_size);
+        }
+        if let Some([lo, hi]) = s.random_obstacle_sizes {
+            if (0..3).any(|i| !(lo[i] > 0.0 && lo[i] <= hi[i])) {
+                bail!("scene.random_obstacle_sizes must be [min, max] half-sizes with 0 < min <= max, got {lo:?}, {hi:?}");
+            }
+        }
+        let sim = &self.sim;
+        if !(sim.rest_speed > 0.0 && sim.rest_time >= 0.0 && sim.post_release_cap > 0.0) {
+            bail!("sim.rest_speed and sim.post_release_cap must be positive and sim.rest_time non-negative");
+        }
+        if !(self.pfr.basket_length_scale > 0.0 && self.pfr.obstacle_reach > 0.0 && self.pfr.reference_height > 0.0) {
+            bail!("pfr length scales and reference height must be positive");
         }
         let b = &self.action_box;
         for (name, v) in [
@@ -230,6 +245,13 @@ mod tests {
         assert_eq!(shipped, Config::default(), "regenerate with `safethrow config > configs/default.json`");
         let sizes = Config::from_file(Path::new("configs/random_obstacle_sizes.json")).unwrap();
         assert!(sizes.scene.random_obstacle_sizes.is_some());
+    }
+
+    #[test]
+    fn inconsistent_regions_are_rejected() {
+        let mut cfg = Config::default();
+        cfg.scene.basket_x = [1.0, 2.5];
+        assert!(cfg.validate().unwrap_err().to_string().contains("basket region"));
     }
 
     #[test]
