@@ -69,6 +69,8 @@ fn bad_input_gets_one_line_errors() {
     assert_fails_naming(&["episode", "--action", "0,1.5,0,0"], "outside [-1, 1]");
     assert_fails_naming(&["episode", "--action", "NaN,0,0,0"], "finite");
     assert_fails_naming(&["episode", "--action", "0,0"], "4 comma-separated");
+    assert_fails_naming(&["episode", "--seed", "-1"], "unexpected argument '-1'");
+    assert_fails_naming(&["throw"], "unrecognized subcommand 'throw'");
 
     let missing_demo = tmp("missing_demo.json");
     std::fs::write(&missing_demo, r#"{"demo_file": "configs/demos/nope.csv"}"#).unwrap();

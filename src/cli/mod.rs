@@ -49,7 +49,16 @@ enum Command {
 }
 
 pub fn run() -> Result<()> {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) if !e.use_stderr() => e.exit(), // --help, --version
+        Err(e) => {
+            // clap's own message is its first line; the usage block after it is left out.
+            let text = e.to_string();
+            let first = text.lines().next().unwrap_or("invalid arguments").trim_start_matches("error: ");
+            anyhow::bail!("{first} (see --help)");
+        }
+    };
     let cfg = Config::load(cli.config.as_deref())?;
     match cli.command {
         Command::Baseline(a) => baseline::run(cfg, a),
