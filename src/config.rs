@@ -173,11 +173,10 @@ impl Config {
         if s.obstacle_half_size.iter().any(|&h| h <= 0.0) {
             bail!("scene.obstacle_half_size must be positive, got {:?}", s.obstacle_half_size);
         }
-        if let Some([lo, hi]) = s.random_obstacle_sizes {
-            if (0..3).any(|i| !(lo[i] > 0.0 && lo[i] <= hi[i])) {
+        if let Some([lo, hi]) = s.random_obstacle_sizes
+            && (0..3).any(|i| !(lo[i] > 0.0 && lo[i] <= hi[i])) {
                 bail!("scene.random_obstacle_sizes must be [min, max] half-sizes with 0 < min <= max, got {lo:?}, {hi:?}");
             }
-        }
         let sim = &self.sim;
         if !(sim.rest_speed > 0.0 && sim.rest_time >= 0.0 && sim.post_release_cap > 0.0) {
             bail!("sim.rest_speed and sim.post_release_cap must be positive and sim.rest_time non-negative");

@@ -7,6 +7,11 @@
 //! - [`experiments`]: what runs many throws: the solvability oracle, benchmarks, the baseline survey.
 //! - [`report`]: pictures (the PFR heatmap).
 //! - [`cli`]: the command line.
+// Checks written `!(x > 0.0)` reject NaN as well, which `x <= 0.0` would let through.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+// Joint loops index several fixed-size arrays (qpos, command, limits) by the same joint number.
+#![allow(clippy::needless_range_loop)]
+
 pub mod cli;
 pub mod config;
 pub mod experiments;

@@ -42,11 +42,10 @@ impl Demo {
                 Ok(v)
             };
             let t = value(0)?;
-            if let Some(&prev) = demo.t.last() {
-                if t <= prev {
+            if let Some(&prev) = demo.t.last()
+                && t <= prev {
                     bail!("row {}: timestamps must increase ({t} after {prev})", line + 2);
                 }
-            }
             demo.t.push(t);
             demo.q.push([value(1)?, value(2)?, value(3)?, value(4)?, value(5)?, value(6)?]);
             demo.gripper.push(value(7)?);

@@ -218,12 +218,11 @@ fn run_throw(
         }
         let speed = norm(sim.object_vel());
         rest_time = if speed < cfg.rest_speed { rest_time + dt } else { 0.0 };
-        if let Some(tr) = trace.as_mut() {
-            if t >= next_trace {
+        if let Some(tr) = trace.as_mut()
+            && t >= next_trace {
                 tr.push(TracePoint { t, pos });
                 next_trace = t + TRACE_DT;
             }
-        }
         if t < p.duration {
             continue; // the follow-through can still hit an obstacle
         }
