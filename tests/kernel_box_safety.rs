@@ -28,3 +28,17 @@ fn ten_thousand_random_actions_stay_clear_of_the_robot_and_table() {
         }
     }
 }
+
+#[test]
+fn the_kinematic_check_sees_a_pose_that_hits_the_robot() {
+    // Arm stretched sideways across the torso at shoulder height: it passes through the head.
+    let mut env = common::env();
+    let sim = env.sim(ObjectKind::Milk).unwrap();
+    let w = -std::f64::consts::FRAC_PI_2;
+    let across = [w, 0.0, 0.0, w, w, w];
+    let hit = sim.kinematic_collision(&across, finger_closed(ObjectKind::Milk));
+    assert!(hit.is_some(), "no contact found for a pose through the head");
+    let demo_start = env.kernel().start_pose(&env.kernel().demo);
+    let sim = env.sim(ObjectKind::Milk).unwrap();
+    assert_eq!(sim.kinematic_collision(&demo_start, finger_closed(ObjectKind::Milk)), None);
+}

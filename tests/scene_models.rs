@@ -4,17 +4,21 @@ use mujoco_rs::prelude::*;
 use safethrow::task::objects::ObjectKind;
 
 #[test]
-fn scene_alone_rests_at_its_home_keyframe() {
-    let model = MjModel::from_xml("mjcf/scene.xml").unwrap();
-    let mut data = MjData::new(&model);
-    data.reset_keyframe(0).unwrap();
-    let q0 = data.qpos().to_vec();
-    for _ in 0..500 {
-        data.step();
+fn every_scene_rests_at_its_home_keyframe() {
+    let files = ["scene.xml", "throw_milk.xml", "throw_banana.xml", "throw_coke_can.xml", "throw_sneaker.xml"];
+    for file in files {
+        let model = MjModel::from_xml(format!("mjcf/{file}")).unwrap();
+        let mut data = MjData::new(&model);
+        data.reset_keyframe(0).unwrap();
+        let q0 = data.qpos().to_vec();
+        for _ in 0..500 {
+            data.step();
+        }
+        assert!(data.warning().iter().all(|w| w.number == 0), "{file}: MuJoCo warned");
+        // Arm and fingers (the first 8 coordinates) hold; a held object sags a few mm at most.
+        let drift = q0.iter().zip(data.qpos()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(drift < 0.01, "{file}: home keyframe drifts by {drift} in 1 s");
     }
-    assert!(data.warning().iter().all(|w| w.number == 0));
-    let drift = q0.iter().zip(data.qpos()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-    assert!(drift < 0.01, "home keyframe drifts by {drift} rad in 1 s");
 }
 
 #[test]
