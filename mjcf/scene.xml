@@ -25,7 +25,7 @@
       <geom type="box" rgba="0.6 0.45 0.25 1" group="2"/>
     </default>
     <default class="obstacle">
-      <geom type="box" size="0.2 0.2 0.6" rgba="0.85 0.3 0.6 1" group="2"/>
+      <geom type="box" size="0.2 0.2 0.45" rgba="0.85 0.3 0.6 1" group="2"/>
     </default>
   </default>
 

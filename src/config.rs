@@ -119,7 +119,7 @@ impl Default for SceneConfig {
             basket_y: [0.0, 0.8],
             region_x: [0.8, 2.1],
             region_y: [-0.4, 1.2],
-            obstacle_half_size: [0.2, 0.2, 0.6],
+            obstacle_half_size: [0.2, 0.2, 0.45],
             random_obstacle_sizes: None,
             obstacle_gap: 0.03,
             basket_gap: 0.03,
@@ -129,7 +129,7 @@ impl Default for SceneConfig {
 
 impl Default for PfrConfig {
     fn default() -> Self {
-        Self { grid: 15, basket_length_scale: 0.25, obstacle_reach: 0.12, reference_height: 1.2 }
+        Self { grid: 15, basket_length_scale: 0.25, obstacle_reach: 0.12, reference_height: 0.9 }
     }
 }
 

@@ -28,7 +28,7 @@ pub struct OracleSettings {
 
 impl Default for OracleSettings {
     fn default() -> Self {
-        Self { budget: 200, population: 25, elites: 5, initial_std: 0.6 }
+        Self { budget: 500, population: 25, elites: 5, initial_std: 0.6 }
     }
 }
 
