@@ -47,10 +47,6 @@ impl Simulator {
         Ok(Self { data, ids, grasp_relpos, grasp_relquat })
     }
 
-    pub fn ids(&self) -> &SceneIds {
-        &self.ids
-    }
-
     pub fn timestep(&self) -> f64 {
         self.data.model().opt().timestep
     }
@@ -190,11 +186,6 @@ impl Simulator {
         std::array::from_fn(|k| qpos[self.ids.arm_qpos[k]])
     }
 
-    pub fn arm_qvel(&self) -> [f64; 6] {
-        let qvel = self.data.qvel();
-        std::array::from_fn(|k| qvel[self.ids.arm_dof[k]])
-    }
-
     pub fn object_pos(&self) -> [f64; 3] {
         let a = self.ids.object_qpos;
         let qpos = self.data.qpos();
@@ -206,13 +197,6 @@ impl Simulator {
         let d = self.ids.object_dof;
         let qvel = self.data.qvel();
         [qvel[d], qvel[d + 1], qvel[d + 2]]
-    }
-
-    /// Angular velocity of the object (its local frame, as MuJoCo's free joint stores it).
-    pub fn object_angvel(&self) -> [f64; 3] {
-        let d = self.ids.object_dof;
-        let qvel = self.data.qvel();
-        [qvel[d + 3], qvel[d + 4], qvel[d + 5]]
     }
 
     /// Scans this step's contacts.

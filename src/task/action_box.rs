@@ -77,10 +77,6 @@ impl ActionBox {
             duration,
         })
     }
-
-    pub fn demo(&self) -> KernelParams {
-        self.demo
-    }
 }
 
 #[cfg(test)]

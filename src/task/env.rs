@@ -57,10 +57,6 @@ impl ThrowEnv {
         Ok(Self { cfg: cfg.clone(), mjcf_dir, kernel, action_box, sims, held_positions, episode: None })
     }
 
-    pub fn config(&self) -> &Config {
-        &self.cfg
-    }
-
     pub fn kernel(&self) -> &Kernel {
         &self.kernel
     }
