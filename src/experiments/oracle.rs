@@ -70,9 +70,8 @@ pub fn solve(env: &mut ThrowEnv, object: ObjectKind, scene: &Scene, settings: Or
                 best.best_reward = outcome.reward;
             }
             if outcome.success {
+                // A success scores 1, above every earlier throw, so `best` holds it already.
                 best.solvable = true;
-                best.action = a;
-                best.best_reward = outcome.reward;
                 return Ok(best);
             }
             generation.push((s, a));
