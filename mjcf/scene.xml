@@ -36,14 +36,14 @@
       <geom name="table_top" type="box" size="0.2 0.45 0.3" pos="0 0 0.3" rgba="0.5 0.35 0.2 1" group="2"/>
     </body>
 
-    <!-- Basket: inner 0.40 x 0.40 x 0.25 m, 20 mm walls and bottom (thick enough that a fast object
+    <!-- Basket: inner 0.45 x 0.45 x 0.25 m, 20 mm walls and bottom (thick enough that a fast object
          cannot tunnel through in one step); the body origin is the centre of its floor footprint. -->
     <body name="basket" mocap="true" pos="1.5 0.3 0">
-      <geom name="basket_bottom" class="basket" size="0.22 0.22 0.01" pos="0 0 0.01"/>
-      <geom name="basket_wall_px" class="basket" size="0.01 0.22 0.125" pos="0.21 0 0.145"/>
-      <geom name="basket_wall_nx" class="basket" size="0.01 0.22 0.125" pos="-0.21 0 0.145"/>
-      <geom name="basket_wall_py" class="basket" size="0.2 0.01 0.125" pos="0 0.21 0.145"/>
-      <geom name="basket_wall_ny" class="basket" size="0.2 0.01 0.125" pos="0 -0.21 0.145"/>
+      <geom name="basket_bottom" class="basket" size="0.245 0.245 0.01" pos="0 0 0.01"/>
+      <geom name="basket_wall_px" class="basket" size="0.01 0.245 0.125" pos="0.235 0 0.145"/>
+      <geom name="basket_wall_nx" class="basket" size="0.01 0.245 0.125" pos="-0.235 0 0.145"/>
+      <geom name="basket_wall_py" class="basket" size="0.225 0.01 0.125" pos="0 0.235 0.145"/>
+      <geom name="basket_wall_ny" class="basket" size="0.225 0.01 0.125" pos="0 -0.235 0.145"/>
     </body>
 
     <!-- Obstacle slots: one box each, centred on the body origin. -->

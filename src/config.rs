@@ -121,8 +121,8 @@ impl Default for SceneConfig {
             region_y: [-0.4, 1.2],
             obstacle_half_size: [0.2, 0.2, 0.45],
             random_obstacle_sizes: None,
-            obstacle_gap: 0.03,
-            basket_gap: 0.03,
+            obstacle_gap: 0.02,
+            basket_gap: 0.02,
         }
     }
 }

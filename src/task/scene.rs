@@ -6,10 +6,10 @@ use anyhow::{Result, bail};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-/// Inner half-size of the basket (mjcf/scene.xml): 0.40 x 0.40 x 0.25 m inside.
-pub const BASKET_INNER_HALF: [f64; 3] = [0.2, 0.2, 0.125];
+/// Inner half-size of the basket (mjcf/scene.xml): 0.45 x 0.45 x 0.25 m inside.
+pub const BASKET_INNER_HALF: [f64; 3] = [0.225, 0.225, 0.125];
 /// Outer half-footprint of the basket (walls included).
-pub const BASKET_OUTER_HALF: f64 = 0.22;
+pub const BASKET_OUTER_HALF: f64 = 0.245;
 /// Height of the basket's inner floor (top of its 20 mm bottom plate) and rim.
 pub const BASKET_FLOOR_Z: f64 = 0.02;
 pub const BASKET_RIM_Z: f64 = 0.27;
@@ -20,6 +20,7 @@ const FIXTURES: [[f64; 4]; 3] = [[0.35, 0.75, -0.45, 0.45], [-0.12, 0.12, -0.15,
 const HELD_OBJECT_RADIUS: f64 = 0.16;
 const TRIES_PER_OBSTACLE: usize = 1_000;
 const RESTARTS: usize = 1_000;
+const BASKET_REDRAW_EVERY: usize = 100;
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Obstacle {
@@ -79,9 +80,12 @@ pub fn sample_into(cfg: &SceneConfig, n: usize, held_object: [f64; 3], rng: &mut
     if n > OBSTACLE_SLOTS {
         bail!("{n} obstacles requested but the scene has only {OBSTACLE_SLOTS} obstacle slots");
     }
-    scene.basket = [rng.gen_range(cfg.basket_x[0]..=cfg.basket_x[1]), rng.gen_range(cfg.basket_y[0]..=cfg.basket_y[1]), 0.0];
-    // Greedy placement can paint itself into a corner; then start the obstacles over.
-    for _ in 0..RESTARTS {
+    // Greedy placement can paint itself into a corner; then start the obstacles over, and now and
+    // then draw the basket again too (a few basket positions leave no room for many obstacles).
+    for attempt in 0..RESTARTS {
+        if attempt % BASKET_REDRAW_EVERY == 0 {
+            scene.basket = [rng.gen_range(cfg.basket_x[0]..=cfg.basket_x[1]), rng.gen_range(cfg.basket_y[0]..=cfg.basket_y[1]), 0.0];
+        }
         if place_obstacles(cfg, n, held_object, rng, scene) {
             return Ok(());
         }
