@@ -1,6 +1,7 @@
 //! `safethrow bench env`: throws per second. Workload (by default): milk, 3 obstacles, a fresh
 //! random scene and a uniform random action in the box for every throw. Each worker owns its
 //! environment. It also reports what those random throws did.
+use super::parallel::on_workers;
 use crate::config::Config;
 use crate::task::env::ThrowEnv;
 use crate::task::objects::ObjectKind;
@@ -42,35 +43,27 @@ struct Tally {
 pub fn bench_env(cfg: &Config, workers: usize, seconds: f64, object: ObjectKind, obstacles: usize) -> Result<EnvBench> {
     let workers = workers.max(1);
     let wall = Duration::from_secs_f64(seconds);
-    let per: Vec<Result<Tally>> = std::thread::scope(|s| {
-        let handles: Vec<_> = (0..workers)
-            .map(|w| {
-                s.spawn(move || -> Result<Tally> {
-                    let mut env = ThrowEnv::new(cfg)?;
-                    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1000 + w as u64);
-                    // Load the model before the clock starts.
-                    env.reset(rng.r#gen(), object, obstacles)?;
-                    let start = Instant::now();
-                    let mut t = Tally::default();
-                    while start.elapsed() < wall {
-                        env.reset(rng.r#gen(), object, obstacles)?;
-                        let a: [f64; 4] = std::array::from_fn(|_| rng.gen_range(-1.0..=1.0));
-                        let o = env.step(&a, false)?;
-                        t.steps += o.steps;
-                        t.throws += 1;
-                        t.successes += o.success as usize;
-                        t.collisions += o.collision as usize;
-                        t.hand_contacts += (o.arm_contact_after_release > 0.0) as usize;
-                        t.invalid += !o.valid as usize;
-                    }
-                    t.seconds = start.elapsed().as_secs_f64();
-                    Ok(t)
-                })
-            })
-            .collect();
-        handles.into_iter().map(|h| h.join().unwrap_or_else(|_| Err(anyhow::anyhow!("a bench worker panicked")))).collect()
-    });
-    let per = per.into_iter().collect::<Result<Vec<_>>>()?;
+    let per = on_workers(workers, |w| -> Result<Tally> {
+        let mut env = ThrowEnv::new(cfg)?;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1000 + w as u64);
+        // Load the model before the clock starts.
+        env.reset(rng.r#gen(), object, obstacles)?;
+        let start = Instant::now();
+        let mut t = Tally::default();
+        while start.elapsed() < wall {
+            env.reset(rng.r#gen(), object, obstacles)?;
+            let a: [f64; 4] = std::array::from_fn(|_| rng.gen_range(-1.0..=1.0));
+            let o = env.step(&a, false)?;
+            t.steps += o.steps;
+            t.throws += 1;
+            t.successes += o.success as usize;
+            t.collisions += o.collision as usize;
+            t.hand_contacts += (o.arm_contact_after_release > 0.0) as usize;
+            t.invalid += !o.valid as usize;
+        }
+        t.seconds = start.elapsed().as_secs_f64();
+        Ok(t)
+    })?;
     let elapsed = per.iter().map(|p| p.seconds).fold(0.0, f64::max);
     let sum = |f: fn(&Tally) -> usize| per.iter().map(f).sum::<usize>();
     let throws = sum(|t| t.throws);

@@ -5,6 +5,16 @@ use crate::task::env::ThrowEnv;
 use anyhow::Result;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+/// Runs `worker(w)` for w in 0..workers, each on its own thread, and collects their results in
+/// order; the first error (or a panic, reported as an error) wins.
+pub fn on_workers<T: Send>(workers: usize, worker: impl Fn(usize) -> Result<T> + Sync) -> Result<Vec<T>> {
+    let worker = &worker;
+    std::thread::scope(|s| {
+        let handles: Vec<_> = (0..workers).map(|w| s.spawn(move || worker(w))).collect();
+        handles.into_iter().map(|h| h.join().unwrap_or_else(|_| Err(anyhow::anyhow!("a worker thread panicked")))).collect()
+    })
+}
+
 /// Calls `job(env, i)` for i in 0..n on `workers` threads; results come back in order of i.
 pub fn map_with_envs<T: Send>(
     cfg: &Config,
@@ -12,30 +22,19 @@ pub fn map_with_envs<T: Send>(
     n: usize,
     job: impl Fn(&mut ThrowEnv, usize) -> Result<T> + Sync,
 ) -> Result<Vec<T>> {
-    let workers = workers.clamp(1, n.max(1));
     let next = AtomicUsize::new(0);
-    let results: Vec<Result<Vec<(usize, T)>>> = std::thread::scope(|s| {
-        let handles: Vec<_> = (0..workers)
-            .map(|_| {
-                s.spawn(|| -> Result<Vec<(usize, T)>> {
-                    let mut env = ThrowEnv::new(cfg)?;
-                    let mut out = Vec::new();
-                    loop {
-                        let i = next.fetch_add(1, Ordering::Relaxed);
-                        if i >= n {
-                            return Ok(out);
-                        }
-                        out.push((i, job(&mut env, i)?));
-                    }
-                })
-            })
-            .collect();
-        handles.into_iter().map(|h| h.join().unwrap_or_else(|_| Err(anyhow::anyhow!("a worker thread panicked")))).collect()
-    });
-    let mut all = Vec::with_capacity(n);
-    for r in results {
-        all.extend(r?);
-    }
+    let per_worker = on_workers(workers.clamp(1, n.max(1)), |_| {
+        let mut env = ThrowEnv::new(cfg)?;
+        let mut out = Vec::new();
+        loop {
+            let i = next.fetch_add(1, Ordering::Relaxed);
+            if i >= n {
+                return Ok(out);
+            }
+            out.push((i, job(&mut env, i)?));
+        }
+    })?;
+    let mut all: Vec<(usize, T)> = per_worker.into_iter().flatten().collect();
     all.sort_by_key(|(i, _)| *i);
     Ok(all.into_iter().map(|(_, t)| t).collect())
 }

@@ -94,11 +94,7 @@ impl ThrowEnv {
     pub fn reset(&mut self, seed: u64, object: ObjectKind, n_obstacles: usize) -> Result<()> {
         let held = self.held_object_position(object)?;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        let mut episode = self.episode.take().unwrap_or_else(|| Episode {
-            object,
-            scene: Scene { basket: [0.0; 3], obstacles: Vec::with_capacity(OBSTACLE_SLOTS) },
-            object_start: held,
-        });
+        let mut episode = self.episode.take().unwrap_or_else(|| Episode { object, scene: Scene::empty(), object_start: held });
         scene::sample_into(&self.cfg.scene, n_obstacles, held, &mut rng, &mut episode.scene)?;
         episode.object = object;
         episode.object_start = held;

@@ -36,6 +36,11 @@ pub struct Scene {
 }
 
 impl Scene {
+    /// A scene with no obstacles yet and room for every slot, so later draws do not allocate.
+    pub fn empty() -> Scene {
+        Scene { basket: [0.0; 3], obstacles: Vec::with_capacity(OBSTACLE_SLOTS) }
+    }
+
     /// True if the point lies inside the basket's inner box.
     pub fn inside_basket(&self, p: [f64; 3]) -> bool {
         (p[0] - self.basket[0]).abs() <= BASKET_INNER_HALF[0]
@@ -70,7 +75,7 @@ fn footprint(centre: [f64; 3], half: [f64; 3]) -> [f64; 4] {
 
 /// Draws a scene with `n` obstacles. `held_object` is where the object waits in the gripper.
 pub fn sample(cfg: &SceneConfig, n: usize, held_object: [f64; 3], rng: &mut impl Rng) -> Result<Scene> {
-    let mut scene = Scene { basket: [0.0; 3], obstacles: Vec::with_capacity(OBSTACLE_SLOTS) };
+    let mut scene = Scene::empty();
     sample_into(cfg, n, held_object, rng, &mut scene)?;
     Ok(scene)
 }
