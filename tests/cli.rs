@@ -95,3 +95,19 @@ fn bad_input_gets_one_line_errors() {
     assert_fails_naming(&["--config", malformed.to_str().unwrap(), "episode"], "malformed.json");
     assert_fails_naming(&["--config", "/nonexistent.json", "episode"], "cannot read config");
 }
+
+#[test]
+fn a_closed_stdout_pipe_is_not_a_panic() {
+    use std::process::Stdio;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_safethrow"))
+        .args(["config"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take()); // the reader goes away before the binary writes
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(out.status.success(), "{stderr}");
+}

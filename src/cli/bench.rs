@@ -1,4 +1,4 @@
-use super::print_json;
+use super::{print_json, say};
 use crate::config::Config;
 use crate::experiments::bench::bench_env;
 use crate::experiments::fidelity::compare_timesteps;
@@ -45,14 +45,14 @@ pub fn run(cfg: Config, what: What) -> Result<()> {
             if json {
                 print_json(&r)
             } else {
-                println!(
+                say!(
                     "{} workers: {:.1} throws/s ({:.1} per worker), {:.0} sim steps/s, {:.0} steps per throw at dt {} s",
                     r.workers, r.throws_per_s, r.throws_per_s / r.workers as f64, r.sim_steps_per_s, r.mean_steps_per_throw, r.timestep
-                );
-                println!(
+                )?;
+                say!(
                     "{} random throws ({}, {} obstacles): success {:.3}, collision {:.3}, hand contact after release {:.3}, invalid {}",
                     r.throws, r.object, r.obstacles, r.success_rate, r.collision_rate, r.hand_contact_rate, r.invalid
-                );
+                )?;
                 Ok(())
             }
         }
@@ -69,10 +69,10 @@ pub fn run(cfg: Config, what: What) -> Result<()> {
             if json {
                 print_json(&r)
             } else {
-                println!(
+                say!(
                     "timestep {} s vs {} s over {} throws: landed verdict agrees on {:.3}, landing difference median {:.4} m, p90 {:.4} m",
                     r.timestep, r.reference_timestep, r.throws, r.verdict_agreement, r.median_landing_difference, r.p90_landing_difference
-                );
+                )?;
                 Ok(())
             }
         }

@@ -1,4 +1,4 @@
-use super::print_json;
+use super::{print_json, say};
 use crate::config::Config;
 use crate::task::action_box::ActionBox;
 use crate::task::demo::{Demo, SynthSpec};
@@ -60,7 +60,7 @@ pub fn run(cfg: Config, what: What) -> Result<()> {
                 spec.duration, spec.release, spec.rest, spec.rate_hz
             );
             demo.write(&out, &comment)?;
-            println!("wrote {} ({} samples)", out.display(), demo.t.len());
+            say!("wrote {} ({} samples)", out.display(), demo.t.len())?;
             Ok(())
         }
         What::Kernel { json } => {
@@ -74,7 +74,7 @@ pub fn run(cfg: Config, what: What) -> Result<()> {
             if json {
                 print_json(&v)
             } else {
-                println!("{}", serde_json::to_string_pretty(&v)?);
+                say!("{}", serde_json::to_string_pretty(&v)?)?;
                 Ok(())
             }
         }

@@ -1,4 +1,4 @@
-use super::print_json;
+use super::{print_json, say};
 use crate::config::Config;
 use crate::task::env::ThrowEnv;
 use crate::task::objects::ObjectKind;
@@ -81,11 +81,11 @@ pub fn run(cfg: Config, args: Args) -> Result<()> {
             "trace": outcome.trace,
         }))
     } else {
-        println!(
+        say!(
             "{object} seed {} with {} obstacles: reward {:.3}, success {}, landed {}, collision {}, valid {}, d_g {:.3} m, landing [{:.2}, {:.2}, {:.2}], ended by {}",
             args.seed, args.obstacles, outcome.reward, outcome.success, outcome.landed, outcome.collision, outcome.valid,
             outcome.d_g, outcome.landing[0], outcome.landing[1], outcome.landing[2], outcome.end
-        );
+        )?;
         Ok(())
     }
 }

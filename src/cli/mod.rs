@@ -71,8 +71,17 @@ pub fn run() -> Result<()> {
     }
 }
 
+/// Writes one line to stdout, returning the error instead of panicking (println! panics when
+/// stdout is a closed pipe, e.g. `safethrow … | head -1`).
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout().lock(), $($arg)*).map_err(anyhow::Error::from)
+    }};
+}
+pub(crate) use say;
+
 /// Prints a value as pretty JSON on stdout.
 fn print_json<T: serde::Serialize>(value: &T) -> Result<()> {
-    println!("{}", serde_json::to_string_pretty(value)?);
-    Ok(())
+    say!("{}", serde_json::to_string_pretty(value)?)
 }

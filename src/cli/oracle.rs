@@ -1,4 +1,4 @@
-use super::print_json;
+use super::{print_json, say};
 use crate::config::Config;
 use crate::experiments::oracle::{OracleResult, OracleSettings, solve};
 use crate::experiments::parallel::{default_workers, map_with_envs};
@@ -93,14 +93,14 @@ pub fn run(cfg: Config, args: Args) -> Result<()> {
     if args.json {
         print_json(&report)
     } else {
-        println!(
+        say!(
             "{} scenes, {} obstacles, budget {}: solvable {:.3}{}",
             report.episodes,
             report.obstacles,
             report.budget,
             report.solvable_fraction,
             report.free_throw_collision_fraction.map(|f| format!(", obstacle-free best throw collides {f:.3}")).unwrap_or_default()
-        );
+        )?;
         Ok(())
     }
 }

@@ -1,3 +1,4 @@
+use super::say;
 use crate::config::Config;
 use crate::report::pfr_png::write_pfr_png;
 use crate::task::env::ThrowEnv;
@@ -26,6 +27,6 @@ pub fn run(cfg: Config, what: What) -> Result<()> {
     let mut env = ThrowEnv::new(&cfg)?;
     env.reset(seed, ObjectKind::Milk, obstacles)?;
     write_pfr_png(&env.pfr()?, &cfg.scene, env.scene()?, &out)?;
-    println!("wrote {} ({}x{} PFR, seed {seed}, {obstacles} obstacles)", out.display(), cfg.pfr.grid, cfg.pfr.grid);
+    say!("wrote {} ({}x{} PFR, seed {seed}, {obstacles} obstacles)", out.display(), cfg.pfr.grid, cfg.pfr.grid)?;
     Ok(())
 }
