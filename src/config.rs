@@ -4,6 +4,9 @@ use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
+pub use crate::learning::hyper::LearnerConfig;
+pub use crate::pipeline::settings::TrainConfig;
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Config {
@@ -15,6 +18,8 @@ pub struct Config {
     pub action_box: ActionBoxConfig,
     pub scene: SceneConfig,
     pub pfr: PfrConfig,
+    pub learner: LearnerConfig,
+    pub train: TrainConfig,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -89,6 +94,8 @@ impl Default for Config {
             action_box: ActionBoxConfig::default(),
             scene: SceneConfig::default(),
             pfr: PfrConfig::default(),
+            learner: LearnerConfig::default(),
+            train: TrainConfig::default(),
         }
     }
 }
@@ -155,6 +162,8 @@ impl Config {
     }
 
     pub fn validate(&self) -> Result<()> {
+        self.learner.validate()?;
+        self.train.validate()?;
         if self.pfr.grid < MIN_GRID {
             bail!("grid {} is too small: two unpadded 3x3 convolutions need at least {MIN_GRID}", self.pfr.grid);
         }

@@ -4,6 +4,8 @@
 //! - [`config`]: the one resolved configuration that flows from a JSON file and CLI overrides.
 //! - [`sim`]: MuJoCo (through mujoco-rs): the scene model, names resolved to ids once, stepping, contacts.
 //! - [`task`]: the throwing task: demonstration, kernel, action box, scenes, observations, reward, env.
+//! - [`learning`]: replay buffer, networks, the off-policy core, SAC/TD3/DDPG losses (no MuJoCo).
+//! - [`pipeline`]: tasks for the learner, the worker pool and learner loop, evaluation, run files.
 //! - [`experiments`]: what runs many throws: the solvability oracle, benchmarks, the baseline survey.
 //! - [`report`]: pictures (the PFR heatmap).
 //! - [`cli`]: the command line.
@@ -15,6 +17,8 @@
 pub mod cli;
 pub mod config;
 pub mod experiments;
+pub mod learning;
+pub mod pipeline;
 pub mod report;
 pub mod sim;
 pub mod task;

@@ -1,0 +1,74 @@
+//! Adam without weight decay, as torch.optim.Adam (β = (0.9, 0.999), ε = 1e-8): the update runs in
+//! one fused pass over each parameter, and its moments are plain state that checkpoints save.
+use super::params::ParamSet;
+use anyhow::{Context, Result};
+use candle_core::backprop::GradStore;
+use candle_core::{Device, Tensor};
+use std::collections::HashMap;
+
+const BETA1: f64 = 0.9;
+const BETA2: f64 = 0.999;
+const EPS: f64 = 1e-8;
+
+pub struct Adam {
+    pub lr: f64,
+    step: u64,
+    m: Vec<Vec<f32>>,
+    v: Vec<Vec<f32>>,
+}
+
+impl Adam {
+    pub fn new(params: &ParamSet, lr: f64) -> Self {
+        let zeros = || params.vars.iter().map(|v| vec![0.0f32; v.elem_count()]).collect();
+        Self { lr, step: 0, m: zeros(), v: zeros() }
+    }
+
+    /// One step on every parameter that has a gradient (a parameter the loss never touched keeps
+    /// its value and moments, as torch skips parameters whose grad is None).
+    pub fn step(&mut self, params: &ParamSet, grads: &GradStore) -> Result<()> {
+        self.step += 1;
+        let bc1 = 1.0 - BETA1.powi(self.step as i32);
+        let bc2 = 1.0 - BETA2.powi(self.step as i32);
+        let step_size = (self.lr / bc1) as f32;
+        let bc2_sqrt = bc2.sqrt() as f32;
+        for (i, var) in params.vars.iter().enumerate() {
+            let Some(g) = grads.get(var.as_tensor()) else { continue };
+            let g = g.flatten_all()?.to_vec1::<f32>()?;
+            let mut theta = var.as_tensor().flatten_all()?.to_vec1::<f32>()?;
+            let (m, v) = (&mut self.m[i], &mut self.v[i]);
+            for k in 0..theta.len() {
+                m[k] = BETA1 as f32 * m[k] + (1.0 - BETA1 as f32) * g[k];
+                v[k] = BETA2 as f32 * v[k] + (1.0 - BETA2 as f32) * g[k] * g[k];
+                let denom = v[k].sqrt() / bc2_sqrt + EPS as f32;
+                theta[k] -= step_size * m[k] / denom;
+            }
+            var.set(&Tensor::from_vec(theta, var.shape(), &Device::Cpu)?)?;
+        }
+        Ok(())
+    }
+
+    pub fn save_into(&self, prefix: &str, params: &ParamSet, map: &mut HashMap<String, Tensor>) -> Result<()> {
+        for (i, name) in params.names.iter().enumerate() {
+            map.insert(format!("{prefix}.m.{name}"), Tensor::from_slice(&self.m[i], self.m[i].len(), &Device::Cpu)?);
+            map.insert(format!("{prefix}.v.{name}"), Tensor::from_slice(&self.v[i], self.v[i].len(), &Device::Cpu)?);
+        }
+        map.insert(format!("{prefix}.step"), Tensor::new(&[self.step as f32], &Device::Cpu)?);
+        Ok(())
+    }
+
+    pub fn load_from(&mut self, prefix: &str, params: &ParamSet, map: &HashMap<String, Tensor>) -> Result<()> {
+        let get = |key: String, len: usize| -> Result<Vec<f32>> {
+            let t = map.get(&key).with_context(|| format!("optimizer state {key} is missing"))?;
+            let v = t.flatten_all()?.to_vec1::<f32>()?;
+            anyhow::ensure!(v.len() == len, "optimizer state {key} has {} values, expected {len}", v.len());
+            Ok(v)
+        };
+        for (i, name) in params.names.iter().enumerate() {
+            let len = self.m[i].len();
+            self.m[i] = get(format!("{prefix}.m.{name}"), len)?;
+            self.v[i] = get(format!("{prefix}.v.{name}"), len)?;
+        }
+        self.step = get(format!("{prefix}.step"), 1)?[0] as u64;
+        Ok(())
+    }
+}

@@ -1,0 +1,231 @@
+//! The one off-policy core shared by SAC, TD3 and DDPG: networks, target copies, optimizers,
+//! the noise stream and the update counter. Each algorithm supplies only its losses
+//! (`sac.rs`, `td3.rs`; DDPG is TD3's losses with DDPG's settings, `ddpg.rs`).
+use super::adam::Adam;
+use super::buffer::Batch;
+use super::hyper::{Algo, LearnerConfig};
+use super::nets::{ActorNet, CriticNet, InputSpec};
+use super::noise::normal_vec;
+use super::params::{ParamBuilder, ParamSet, polyak};
+use super::policy::{Explore, Policy};
+use super::{sac, td3};
+use anyhow::{Context, Result, bail};
+use candle_core::{Device, Tensor};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+
+/// What a policy file must match to be loaded: algorithm, input layout and widths.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NetSpec {
+    pub algo: Algo,
+    pub input: InputSpec,
+    pub act_dim: usize,
+    pub hidden: Vec<usize>,
+    pub n_critics: usize,
+}
+
+impl NetSpec {
+    pub fn describe(&self) -> String {
+        let input = match self.input {
+            InputSpec::Flat { dim } => format!("EPR with {dim} inputs"),
+            InputSpec::Grid { side, extra } => format!("PFR grid {side}×{side} + {extra} values"),
+        };
+        format!("{} on {input}, hidden {:?}", self.algo.name(), self.hidden)
+    }
+}
+
+/// SAC's learned entropy coefficient α = exp(log α).
+pub struct Entropy {
+    pub log_alpha: ParamSet,
+    pub opt: Adam,
+    pub target: f64,
+}
+
+impl Entropy {
+    pub fn alpha(&self) -> Result<f64> {
+        Ok(self.log_alpha.vars[0].as_tensor().flatten_all()?.to_vec1::<f32>()?[0].exp() as f64)
+    }
+}
+
+/// Scalars of one update, for the progress log.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct UpdateStats {
+    pub critic_loss: f64,
+    /// Only on updates that also update the actor.
+    pub actor_loss: Option<f64>,
+    pub ent_coef: Option<f64>,
+    pub ent_coef_loss: Option<f64>,
+}
+
+pub struct Agent {
+    pub hp: LearnerConfig,
+    pub spec: NetSpec,
+    pub actor: ActorNet,
+    pub actor_p: ParamSet,
+    pub actor_opt: Adam,
+    /// TD3 and DDPG only.
+    pub actor_target: Option<Vec<Tensor>>,
+    pub critic: CriticNet,
+    pub critic_p: ParamSet,
+    pub critic_opt: Adam,
+    pub critic_target: Vec<Tensor>,
+    /// SAC only.
+    pub entropy: Option<Entropy>,
+    /// Noise for the losses (policy samples of the current state).
+    pub rng: ChaCha8Rng,
+    /// Noise for the targets (next-state policy samples, target smoothing): its own stream, so
+    /// the terminal shortcut, which skips the targets, leaves every other draw unchanged.
+    pub target_rng: ChaCha8Rng,
+    pub updates: u64,
+}
+
+impl Agent {
+    /// Fresh networks, initialised from `seed` (weights) and a derived stream (noise).
+    pub fn new(hp: &LearnerConfig, input: InputSpec, act_dim: usize, seed: u64) -> Result<Self> {
+        hp.validate()?;
+        let hp = hp.resolved(act_dim);
+        let spec = NetSpec { algo: hp.algo, input, act_dim, hidden: hp.hidden.clone(), n_critics: hp.n_critics() };
+        let mut init = ChaCha8Rng::seed_from_u64(seed);
+        let mut pb = ParamBuilder::new("actor", &mut init);
+        let actor = ActorNet::new(&mut pb, input, &hp.hidden, act_dim, hp.algo == Algo::Sac)?;
+        let actor_p = pb.build()?;
+        let mut pb = ParamBuilder::new("critic", &mut init);
+        let critic = CriticNet::new(&mut pb, input, &hp.hidden, act_dim, hp.n_critics())?;
+        let critic_p = pb.build()?;
+        let lr = hp.learning_rate;
+        let entropy = if hp.algo == Algo::Sac {
+            let mut pb = ParamBuilder::new("ent", &mut init);
+            pb.push("log_alpha", Tensor::new(&[hp.init_ent_coef.ln() as f32], &Device::Cpu)?)?;
+            let log_alpha = pb.build()?;
+            let opt = Adam::new(&log_alpha, lr);
+            Some(Entropy { log_alpha, opt, target: hp.target_entropy(act_dim) })
+        } else {
+            None
+        };
+        Ok(Self {
+            actor_opt: Adam::new(&actor_p, lr),
+            actor_target: (hp.algo != Algo::Sac).then(|| actor_p.snapshot()).transpose()?,
+            critic_opt: Adam::new(&critic_p, lr),
+            critic_target: critic_p.snapshot()?,
+            actor,
+            actor_p,
+            critic,
+            critic_p,
+            entropy,
+            rng: ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_0f_401_5e),
+            target_rng: ChaCha8Rng::seed_from_u64(seed ^ 0x7a_4e7),
+            updates: 0,
+            hp,
+            spec,
+        })
+    }
+
+    /// One gradient step of the configured algorithm on a minibatch.
+    pub fn update(&mut self, batch: &Batch) -> Result<UpdateStats> {
+        self.updates += 1;
+        match self.hp.algo {
+            Algo::Sac => sac::update(self, batch),
+            Algo::Td3 | Algo::Ddpg => td3::update(self, batch),
+        }
+    }
+
+    /// Whether this batch may use the terminal shortcut (target = reward, no target networks).
+    pub fn skips_targets(&self, batch: &Batch) -> bool {
+        self.hp.skip_terminal_targets && batch.all_terminal
+    }
+
+    /// y = r + γ (1 − done) · next_value.
+    pub fn bellman(&self, batch: &Batch, next_value: &Tensor) -> Result<Tensor> {
+        let not_done = batch.done.affine(-1.0, 1.0)?;
+        Ok((&batch.rew + (not_done * next_value)?.affine(self.hp.gamma, 0.0)?)?.detach())
+    }
+
+    pub fn noise(&mut self, rows: usize, std: f64) -> Result<Tensor> {
+        let n = self.spec.act_dim;
+        Ok(Tensor::from_vec(normal_vec(&mut self.rng, rows * n, std), (rows, n), &Device::Cpu)?)
+    }
+
+    pub fn target_noise(&mut self, rows: usize, std: f64) -> Result<Tensor> {
+        let n = self.spec.act_dim;
+        Ok(Tensor::from_vec(normal_vec(&mut self.target_rng, rows * n, std), (rows, n), &Device::Cpu)?)
+    }
+
+    pub fn polyak_critic(&mut self) -> Result<()> {
+        polyak(&mut self.critic_target, &self.critic_p.live(), self.hp.tau)
+    }
+
+    pub fn polyak_actor(&mut self) -> Result<()> {
+        if let Some(t) = self.actor_target.as_mut() {
+            polyak(t, &self.actor_p.live(), self.hp.tau)?;
+        }
+        Ok(())
+    }
+
+    /// A frozen copy of the actor for workers and evaluation.
+    pub fn policy(&self) -> Result<Policy> {
+        Ok(Policy { actor: self.actor.clone(), params: self.actor_p.snapshot()?, version: self.updates })
+    }
+
+    /// How workers explore with this algorithm.
+    pub fn explore(&self) -> Explore {
+        Explore::Stochastic { noise_std: self.hp.exploration_noise }
+    }
+
+    /// Everything an update depends on, by name (networks, targets, optimizers, α, counters, the
+    /// noise stream), for a checkpoint.
+    pub fn state_tensors(&self) -> Result<HashMap<String, Tensor>> {
+        let mut map = HashMap::new();
+        self.actor_p.insert_into(&mut map);
+        self.critic_p.insert_into(&mut map);
+        for (name, t) in self.critic_p.names.iter().zip(&self.critic_target) {
+            map.insert(format!("target.{name}"), t.clone());
+        }
+        if let Some(targets) = &self.actor_target {
+            for (name, t) in self.actor_p.names.iter().zip(targets) {
+                map.insert(format!("target.{name}"), t.clone());
+            }
+        }
+        self.actor_opt.save_into("opt.actor", &self.actor_p, &mut map)?;
+        self.critic_opt.save_into("opt.critic", &self.critic_p, &mut map)?;
+        if let Some(e) = &self.entropy {
+            e.log_alpha.insert_into(&mut map);
+            e.opt.save_into("opt.ent", &e.log_alpha, &mut map)?;
+        }
+        let rng = [self.rng.get_word_pos() as f64, self.updates as f64, self.target_rng.get_word_pos() as f64];
+        map.insert("agent.counters".into(), Tensor::new(&rng, &Device::Cpu)?);
+        let seeds: Vec<u8> = self.rng.get_seed().into_iter().chain(self.target_rng.get_seed()).collect();
+        map.insert("agent.rng_seeds".into(), Tensor::from_vec(seeds, 64, &Device::Cpu)?);
+        Ok(map)
+    }
+
+    pub fn load_state(&mut self, map: &HashMap<String, Tensor>) -> Result<()> {
+        self.actor_p.load_from(map)?;
+        self.critic_p.load_from(map)?;
+        let target_names = |names: &[String]| names.iter().map(|n| format!("target.{n}")).collect::<Vec<_>>();
+        let shapes = |p: &ParamSet| p.vars.iter().map(|v| v.shape().dims().to_vec()).collect::<Vec<_>>().into_iter();
+        self.critic_target = super::params::take_named(&target_names(&self.critic_p.names), map, shapes(&self.critic_p))?;
+        if self.actor_target.is_some() {
+            self.actor_target = Some(super::params::take_named(&target_names(&self.actor_p.names), map, shapes(&self.actor_p))?);
+        }
+        self.actor_opt.load_from("opt.actor", &self.actor_p, map)?;
+        self.critic_opt.load_from("opt.critic", &self.critic_p, map)?;
+        if let Some(e) = self.entropy.as_mut() {
+            e.log_alpha.load_from(map)?;
+            e.opt.load_from("opt.ent", &e.log_alpha, map)?;
+        }
+        let c = map.get("agent.counters").context("agent.counters is missing")?.to_vec1::<f64>()?;
+        if c.len() != 3 {
+            bail!("agent.counters malformed");
+        }
+        let seeds = map.get("agent.rng_seeds").context("agent.rng_seeds is missing")?.to_vec1::<u8>()?;
+        let seed = |i: usize| -> Result<[u8; 32]> { seeds.get(i * 32..(i + 1) * 32).and_then(|s| s.try_into().ok()).context("agent.rng_seeds malformed") };
+        self.rng = ChaCha8Rng::from_seed(seed(0)?);
+        self.target_rng = ChaCha8Rng::from_seed(seed(1)?);
+        self.rng.set_word_pos(c[0] as u128);
+        self.updates = c[1] as u64;
+        self.target_rng.set_word_pos(c[2] as u128);
+        Ok(())
+    }
+}

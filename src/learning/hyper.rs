@@ -1,0 +1,129 @@
+//! Learner hyperparameters. Defaults are the paper's table (Stable-Baselines3's semantics); keys
+//! left unset (`null`) take the chosen algorithm's default when the config is resolved.
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Algo {
+    Sac,
+    Td3,
+    Ddpg,
+}
+
+impl Algo {
+    pub fn name(self) -> &'static str {
+        match self {
+            Algo::Sac => "sac",
+            Algo::Td3 => "td3",
+            Algo::Ddpg => "ddpg",
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LearnerConfig {
+    pub algo: Algo,
+    /// Hidden layers of the actor and critic MLPs.
+    pub hidden: Vec<usize>,
+    pub learning_rate: f64,
+    /// SAC 256, TD3 and DDPG 100.
+    pub batch_size: Option<usize>,
+    pub buffer_size: usize,
+    pub tau: f64,
+    pub gamma: f64,
+    /// Environment steps with uniform actions before the first update.
+    pub learning_starts: usize,
+    /// Gradient updates per environment step (the update-to-data ratio).
+    pub updates_per_step: f64,
+    /// TD3 2, DDPG 1 (SAC updates its actor every step).
+    pub policy_delay: Option<u64>,
+    /// TD3 0.2 / 0.5; DDPG 0 / 0.
+    pub target_policy_noise: Option<f64>,
+    pub target_noise_clip: Option<f64>,
+    /// Std of the Gaussian exploration noise of TD3 and DDPG.
+    pub exploration_noise: f64,
+    /// SAC and TD3 2, DDPG 1.
+    pub n_critics: Option<usize>,
+    /// SAC's initial entropy coefficient (SB3's "auto" starts at 1).
+    pub init_ent_coef: f64,
+    /// SAC's target entropy; default −dim(A).
+    pub target_entropy: Option<f64>,
+    /// Skip the target networks when a whole batch is terminal (the target is then the reward).
+    pub skip_terminal_targets: bool,
+}
+
+impl Default for LearnerConfig {
+    fn default() -> Self {
+        Self {
+            algo: Algo::Sac,
+            hidden: vec![256, 256],
+            learning_rate: 3e-4,
+            batch_size: None,
+            buffer_size: 50_000,
+            tau: 0.005,
+            gamma: 0.99,
+            learning_starts: 100,
+            updates_per_step: 1.0,
+            policy_delay: None,
+            target_policy_noise: None,
+            target_noise_clip: None,
+            exploration_noise: 0.1,
+            n_critics: None,
+            init_ent_coef: 1.0,
+            target_entropy: None,
+            skip_terminal_targets: true,
+        }
+    }
+}
+
+impl LearnerConfig {
+    pub fn batch_size(&self) -> usize {
+        self.batch_size.unwrap_or(if self.algo == Algo::Sac { 256 } else { 100 })
+    }
+    pub fn policy_delay(&self) -> u64 {
+        self.policy_delay.unwrap_or(if self.algo == Algo::Td3 { 2 } else { 1 })
+    }
+    pub fn target_policy_noise(&self) -> f64 {
+        self.target_policy_noise.unwrap_or(if self.algo == Algo::Td3 { 0.2 } else { 0.0 })
+    }
+    pub fn target_noise_clip(&self) -> f64 {
+        self.target_noise_clip.unwrap_or(if self.algo == Algo::Td3 { 0.5 } else { 0.0 })
+    }
+    pub fn n_critics(&self) -> usize {
+        self.n_critics.unwrap_or(if self.algo == Algo::Ddpg { 1 } else { 2 })
+    }
+    pub fn target_entropy(&self, act_dim: usize) -> f64 {
+        self.target_entropy.unwrap_or(-(act_dim as f64))
+    }
+
+    /// Every algorithm-dependent default written out, as it goes into a run's config.json.
+    pub fn resolved(&self, act_dim: usize) -> Self {
+        Self {
+            batch_size: Some(self.batch_size()),
+            policy_delay: Some(self.policy_delay()),
+            target_policy_noise: Some(self.target_policy_noise()),
+            target_noise_clip: Some(self.target_noise_clip()),
+            n_critics: Some(self.n_critics()),
+            target_entropy: (self.algo == Algo::Sac).then(|| self.target_entropy(act_dim)),
+            ..self.clone()
+        }
+    }
+
+    pub fn validate(&self) -> anyhow::Result<()> {
+        use anyhow::ensure;
+        ensure!(!self.hidden.is_empty() && self.hidden.iter().all(|&h| h > 0), "learner.hidden must list positive layer widths");
+        ensure!(self.learning_rate > 0.0, "learner.learning_rate must be positive");
+        ensure!(self.batch_size() > 0, "learner.batch_size must be positive");
+        ensure!(self.buffer_size > 0, "learner.buffer_size must be positive");
+        ensure!((0.0..=1.0).contains(&self.tau), "learner.tau must lie in [0, 1]");
+        ensure!((0.0..=1.0).contains(&self.gamma), "learner.gamma must lie in [0, 1]");
+        ensure!(self.updates_per_step > 0.0, "learner.updates_per_step must be positive");
+        ensure!(self.policy_delay() > 0, "learner.policy_delay must be at least 1");
+        ensure!((1..=8).contains(&self.n_critics()), "learner.n_critics must be 1 to 8");
+        ensure!(self.target_policy_noise() >= 0.0 && self.target_noise_clip() >= 0.0, "target noise must be non-negative");
+        ensure!(self.exploration_noise >= 0.0, "learner.exploration_noise must be non-negative");
+        ensure!(self.init_ent_coef > 0.0, "learner.init_ent_coef must be positive");
+        Ok(())
+    }
+}

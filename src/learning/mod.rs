@@ -1,0 +1,14 @@
+//! Learning: replay buffer, networks, one off-policy core and one file of losses per algorithm.
+//! Nothing here knows about MuJoCo; observations arrive as f32 rows.
+pub mod adam;
+pub mod agent;
+pub mod buffer;
+pub mod conv;
+pub mod ddpg;
+pub mod hyper;
+pub mod nets;
+pub mod noise;
+pub mod params;
+pub mod policy;
+pub mod sac;
+pub mod td3;

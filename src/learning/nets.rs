@@ -1,0 +1,214 @@
+//! The actor and critic networks of the paper's table: an encoder (EPR: the observation as is;
+//! PFR: a two-layer CNN over the M×M grid, a 256-unit layer, then the kernel block appended)
+//! followed by 2×256 ReLU MLPs. Parameters live outside (see `params`), so `forward` takes them.
+use super::conv::{self, Im2Col};
+use super::params::ParamBuilder;
+use anyhow::Result;
+use candle_core::{D, Tensor};
+use serde::{Deserialize, Serialize};
+
+/// What the networks read: the layout of one observation row.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind")]
+pub enum InputSpec {
+    /// A flat vector (EPR).
+    Flat { dim: usize },
+    /// A side×side grid (row-major) followed by `extra` values (PFR + the kernel block).
+    Grid { side: usize, extra: usize },
+}
+
+impl InputSpec {
+    pub fn dim(&self) -> usize {
+        match *self {
+            InputSpec::Flat { dim } => dim,
+            InputSpec::Grid { side, extra } => side * side + extra,
+        }
+    }
+}
+
+/// Width of the PFR encoder's dense layer (the paper's "final linear layer").
+const CNN_FEATURES: usize = 256;
+const CONV1: usize = 16;
+const CONV2: usize = 32;
+
+/// y = x·W + b with W stored [in, out], initialised as PyTorch's nn.Linear.
+#[derive(Debug, Clone)]
+pub struct Linear {
+    w: usize,
+    b: usize,
+}
+
+impl Linear {
+    pub fn new(pb: &mut ParamBuilder, name: &str, fan_in: usize, fan_out: usize) -> Result<Self> {
+        let bound = 1.0 / (fan_in as f64).sqrt();
+        let w = pb.uniform(&format!("{name}.weight"), &[fan_in, fan_out], bound)?;
+        let b = pb.uniform(&format!("{name}.bias"), &[fan_out], bound)?;
+        Ok(Self { w, b })
+    }
+
+    pub fn forward(&self, p: &[Tensor], x: &Tensor) -> Result<Tensor> {
+        Ok(x.matmul(&p[self.w])?.broadcast_add(&p[self.b])?)
+    }
+}
+
+/// Linear layers with ReLU between them (and after the last one if `relu_out`).
+#[derive(Debug, Clone)]
+pub struct Mlp {
+    layers: Vec<Linear>,
+    relu_out: bool,
+}
+
+impl Mlp {
+    pub fn new(pb: &mut ParamBuilder, name: &str, sizes: &[usize], relu_out: bool) -> Result<Self> {
+        let layers = sizes.windows(2).enumerate().map(|(i, w)| Linear::new(pb, &format!("{name}.{i}"), w[0], w[1])).collect::<Result<_>>()?;
+        Ok(Self { layers, relu_out })
+    }
+
+    pub fn forward(&self, p: &[Tensor], x: &Tensor) -> Result<Tensor> {
+        let mut h = x.clone();
+        for (i, layer) in self.layers.iter().enumerate() {
+            h = layer.forward(p, &h)?;
+            if self.relu_out || i + 1 < self.layers.len() {
+                h = h.relu()?;
+            }
+        }
+        Ok(h)
+    }
+}
+
+#[derive(Debug, Clone)]
+pub enum Encoder {
+    Flat { dim: usize },
+    Cnn { side: usize, extra: usize, conv1: Linear, conv2: Linear, dense: Linear },
+}
+
+impl Encoder {
+    pub fn new(pb: &mut ParamBuilder, input: InputSpec) -> Result<Self> {
+        Ok(match input {
+            InputSpec::Flat { dim } => Encoder::Flat { dim },
+            InputSpec::Grid { side, extra } => {
+                let s2 = conv::out_side(conv::out_side(side));
+                Encoder::Cnn {
+                    side,
+                    extra,
+                    conv1: Linear::new(pb, "encoder.conv1", conv::K * conv::K, CONV1)?,
+                    conv2: Linear::new(pb, "encoder.conv2", conv::K * conv::K * CONV1, CONV2)?,
+                    dense: Linear::new(pb, "encoder.dense", s2 * s2 * CONV2, CNN_FEATURES)?,
+                }
+            }
+        })
+    }
+
+    pub fn out_dim(&self) -> usize {
+        match self {
+            Encoder::Flat { dim } => *dim,
+            Encoder::Cnn { extra, .. } => CNN_FEATURES + extra,
+        }
+    }
+
+    /// Features of a batch of observation rows [B, input dim]. The observation itself never needs
+    /// a gradient, so the first convolution's columns are built without one.
+    pub fn forward(&self, p: &[Tensor], obs: &Tensor) -> Result<Tensor> {
+        match self {
+            Encoder::Flat { .. } => Ok(obs.clone()),
+            Encoder::Cnn { side, extra, conv1, conv2, dense } => {
+                let b = obs.dim(0)?;
+                let (s1, s2) = (conv::out_side(*side), conv::out_side(conv::out_side(*side)));
+                let grid = obs.narrow(1, 0, side * side)?.contiguous()?.reshape((b, *side, *side, 1))?;
+                let cols1 = grid.detach().apply_op1_no_bwd(&Im2Col)?;
+                let h1 = conv1.forward(p, &cols1)?.relu()?.reshape((b, s1, s1, CONV1))?;
+                let h2 = conv2.forward(p, &h1.apply_op1(Im2Col)?)?.relu()?.reshape((b, s2 * s2 * CONV2))?;
+                let f = dense.forward(p, &h2)?.relu()?;
+                Ok(Tensor::cat(&[&f, &obs.narrow(1, side * side, *extra)?], 1)?)
+            }
+        }
+    }
+}
+
+/// The actor: SAC's Gaussian head (mean and log-std) or TD3/DDPG's deterministic tanh head.
+#[derive(Debug, Clone)]
+pub struct ActorNet {
+    encoder: Encoder,
+    trunk: Mlp,
+    mu: Linear,
+    log_std: Option<Linear>,
+}
+
+impl ActorNet {
+    pub fn new(pb: &mut ParamBuilder, input: InputSpec, hidden: &[usize], act_dim: usize, gaussian: bool) -> Result<Self> {
+        let encoder = Encoder::new(pb, input)?;
+        let mut sizes = vec![encoder.out_dim()];
+        sizes.extend_from_slice(hidden);
+        let trunk = Mlp::new(pb, "latent_pi", &sizes, true)?;
+        let last = *sizes.last().unwrap_or(&encoder.out_dim());
+        let mu = Linear::new(pb, "mu", last, act_dim)?;
+        let log_std = if gaussian { Some(Linear::new(pb, "log_std", last, act_dim)?) } else { None };
+        Ok(Self { encoder, trunk, mu, log_std })
+    }
+
+    /// SAC: (mean, log_std) before squashing; TD3/DDPG: (tanh(out), None).
+    pub fn forward(&self, p: &[Tensor], obs: &Tensor) -> Result<(Tensor, Option<Tensor>)> {
+        let latent = self.trunk.forward(p, &self.encoder.forward(p, obs)?)?;
+        let mu = self.mu.forward(p, &latent)?;
+        match &self.log_std {
+            Some(ls) => Ok((mu, Some(ls.forward(p, &latent)?.clamp(LOG_STD_MIN, LOG_STD_MAX)?))),
+            None => Ok((mu.tanh()?, None)),
+        }
+    }
+
+    pub fn is_gaussian(&self) -> bool {
+        self.log_std.is_some()
+    }
+}
+
+/// Stable-Baselines3's clamp of the SAC actor's log-std.
+pub const LOG_STD_MIN: f64 = -20.0;
+pub const LOG_STD_MAX: f64 = 2.0;
+
+/// Twin (or single) Q-heads over one shared encoder, as SB3's ContinuousCritic.
+#[derive(Debug, Clone)]
+pub struct CriticNet {
+    encoder: Encoder,
+    heads: Vec<Mlp>,
+}
+
+impl CriticNet {
+    pub fn new(pb: &mut ParamBuilder, input: InputSpec, hidden: &[usize], act_dim: usize, n_heads: usize) -> Result<Self> {
+        let encoder = Encoder::new(pb, input)?;
+        let mut sizes = vec![encoder.out_dim() + act_dim];
+        sizes.extend_from_slice(hidden);
+        sizes.push(1);
+        let heads = (0..n_heads).map(|i| Mlp::new(pb, &format!("qf{i}"), &sizes, false)).collect::<Result<_>>()?;
+        Ok(Self { encoder, heads })
+    }
+
+    pub fn features(&self, p: &[Tensor], obs: &Tensor) -> Result<Tensor> {
+        self.encoder.forward(p, obs)
+    }
+
+    /// Q-values [B, heads] from precomputed features.
+    pub fn q_from_features(&self, p: &[Tensor], features: &Tensor, act: &Tensor) -> Result<Tensor> {
+        let x = Tensor::cat(&[features, act], 1)?;
+        let qs = self.heads.iter().map(|h| h.forward(p, &x)).collect::<Result<Vec<_>>>()?;
+        Ok(Tensor::cat(&qs, 1)?)
+    }
+
+    pub fn q(&self, p: &[Tensor], obs: &Tensor, act: &Tensor) -> Result<Tensor> {
+        self.q_from_features(p, &self.features(p, obs)?, act)
+    }
+
+    /// The first head only (TD3's actor loss reads Q1).
+    pub fn q1(&self, p: &[Tensor], obs: &Tensor, act: &Tensor) -> Result<Tensor> {
+        let x = Tensor::cat(&[&self.features(p, obs)?, act], 1)?;
+        self.heads[0].forward(p, &x)
+    }
+
+    pub fn n_heads(&self) -> usize {
+        self.heads.len()
+    }
+}
+
+/// Row-wise minimum over the heads: [B, heads] → [B, 1].
+pub fn min_heads(q: &Tensor) -> Result<Tensor> {
+    Ok(q.min_keepdim(D::Minus1)?)
+}

@@ -1,0 +1,120 @@
+//! Parameters as an ordered list of named tensors. Networks hold indices into such a list and take
+//! the tensors at call time, so one network definition serves the trained weights (`Var`s, with
+//! gradients), detached views of them, Polyak targets, and the frozen snapshots workers act with.
+use anyhow::{Context, Result, bail};
+use candle_core::{DType, Device, Tensor, Var};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use std::collections::HashMap;
+
+/// The names and initial values of a network's parameters, drawn from a seeded RNG (candle's own
+/// CPU RNG cannot be seeded).
+pub struct ParamBuilder<'r> {
+    prefix: String,
+    names: Vec<String>,
+    values: Vec<Tensor>,
+    rng: &'r mut ChaCha8Rng,
+}
+
+impl<'r> ParamBuilder<'r> {
+    pub fn new(prefix: &str, rng: &'r mut ChaCha8Rng) -> Self {
+        Self { prefix: prefix.to_string(), names: Vec::new(), values: Vec::new(), rng }
+    }
+
+    /// A tensor drawn from U(-bound, bound): PyTorch's default for Linear and Conv2d weights and
+    /// biases is bound = 1/sqrt(fan_in) (kaiming_uniform with a = sqrt(5)).
+    pub fn uniform(&mut self, name: &str, shape: &[usize], bound: f64) -> Result<usize> {
+        let n: usize = shape.iter().product();
+        let data: Vec<f32> = (0..n).map(|_| self.rng.gen_range(-bound..bound) as f32).collect();
+        self.push(name, Tensor::from_vec(data, shape, &Device::Cpu)?)
+    }
+
+    pub fn push(&mut self, name: &str, value: Tensor) -> Result<usize> {
+        let full = format!("{}.{name}", self.prefix);
+        if self.names.contains(&full) {
+            bail!("duplicate parameter name {full}");
+        }
+        self.names.push(full);
+        self.values.push(value);
+        Ok(self.values.len() - 1)
+    }
+
+    pub fn build(self) -> Result<ParamSet> {
+        let vars = self.values.iter().map(Var::from_tensor).collect::<candle_core::Result<Vec<_>>>()?;
+        Ok(ParamSet { names: self.names, vars })
+    }
+}
+
+/// Trainable parameters.
+pub struct ParamSet {
+    pub names: Vec<String>,
+    pub vars: Vec<Var>,
+}
+
+impl ParamSet {
+    /// The live tensors: gradients flow into the vars.
+    pub fn live(&self) -> Vec<Tensor> {
+        self.vars.iter().map(|v| v.as_tensor().clone()).collect()
+    }
+
+    /// The same storage without gradient tracking (a critic read by the actor loss).
+    pub fn detached(&self) -> Vec<Tensor> {
+        self.vars.iter().map(|v| v.as_detached_tensor()).collect()
+    }
+
+    /// Deep copies: safe to hand to another thread while the learner keeps updating.
+    pub fn snapshot(&self) -> Result<Vec<Tensor>> {
+        Ok(self.vars.iter().map(|v| v.as_tensor().copy()).collect::<candle_core::Result<_>>()?)
+    }
+
+    pub fn count(&self) -> usize {
+        self.vars.iter().map(|v| v.elem_count()).sum()
+    }
+
+    /// Overwrites every var from `values` (same order and shapes).
+    pub fn assign(&self, values: &[Tensor]) -> Result<()> {
+        anyhow::ensure!(values.len() == self.vars.len(), "{} values for {} parameters", values.len(), self.vars.len());
+        for ((v, t), name) in self.vars.iter().zip(values).zip(&self.names) {
+            v.set(t).with_context(|| format!("parameter {name}"))?;
+        }
+        Ok(())
+    }
+
+    pub fn insert_into(&self, map: &mut HashMap<String, Tensor>) {
+        for (name, v) in self.names.iter().zip(&self.vars) {
+            map.insert(name.clone(), v.as_tensor().clone());
+        }
+    }
+
+    /// Loads every parameter by name; a missing name or a shape mismatch is an error naming it.
+    pub fn load_from(&self, map: &HashMap<String, Tensor>) -> Result<()> {
+        self.assign(&take_named(&self.names, map, self.vars.iter().map(|v| v.shape().dims().to_vec()))?)
+    }
+}
+
+/// Looks up `names` in a loaded file, checking each shape.
+pub fn take_named(
+    names: &[String],
+    map: &HashMap<String, Tensor>,
+    shapes: impl Iterator<Item = Vec<usize>>,
+) -> Result<Vec<Tensor>> {
+    names
+        .iter()
+        .zip(shapes)
+        .map(|(name, shape)| {
+            let t = map.get(name).with_context(|| format!("parameter {name} is missing"))?;
+            if t.dims() != shape.as_slice() {
+                bail!("parameter {name} has shape {:?}, the network needs {shape:?}", t.dims());
+            }
+            Ok(t.to_dtype(DType::F32)?)
+        })
+        .collect()
+}
+
+/// Polyak averaging, target ← (1 − τ)·target + τ·online, as Stable-Baselines3's polyak_update.
+pub fn polyak(target: &mut [Tensor], online: &[Tensor], tau: f64) -> Result<()> {
+    for (t, o) in target.iter_mut().zip(online) {
+        *t = ((&*t * (1.0 - tau))? + (o.detach() * tau)?)?;
+    }
+    Ok(())
+}

@@ -1,0 +1,45 @@
+//! A frozen actor for acting: the network plus a deep copy of its weights, cheap to send to a
+//! worker thread. Exploration follows each algorithm: SAC samples its squashed Gaussian, TD3 and
+//! DDPG add Gaussian noise to the deterministic action; evaluation is deterministic.
+use super::nets::ActorNet;
+use super::noise::normal_vec;
+use anyhow::Result;
+use candle_core::{Device, Tensor};
+use rand::Rng;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Explore {
+    Deterministic,
+    /// SAC: a sample of the policy; TD3/DDPG: the action plus N(0, σ²), clipped to [-1, 1].
+    Stochastic { noise_std: f64 },
+}
+
+#[derive(Clone)]
+pub struct Policy {
+    pub actor: ActorNet,
+    pub params: Vec<Tensor>,
+    /// The learner's update count when this snapshot was taken.
+    pub version: u64,
+}
+
+impl Policy {
+    /// Actions in [-1, 1] for `rows` observations laid out row after row.
+    pub fn act(&self, obs: &[f32], rows: usize, explore: Explore, rng: &mut impl Rng) -> Result<Vec<f32>> {
+        let obs = Tensor::from_slice(obs, (rows, obs.len() / rows.max(1)), &Device::Cpu)?;
+        let (out, log_std) = self.actor.forward(&self.params, &obs)?;
+        let act_dim = out.dim(1)?;
+        let action = match (explore, log_std) {
+            (Explore::Deterministic, Some(_)) => out.tanh()?,
+            (Explore::Deterministic, None) => out,
+            (Explore::Stochastic { .. }, Some(log_std)) => {
+                let eps = Tensor::from_vec(normal_vec(rng, rows * act_dim, 1.0), (rows, act_dim), &Device::Cpu)?;
+                (out + (log_std.exp()? * eps)?)?.tanh()?
+            }
+            (Explore::Stochastic { noise_std }, None) => {
+                let eps = Tensor::from_vec(normal_vec(rng, rows * act_dim, noise_std), (rows, act_dim), &Device::Cpu)?;
+                (out + eps)?.clamp(-1.0, 1.0)?
+            }
+        };
+        Ok(action.flatten_all()?.to_vec1::<f32>()?)
+    }
+}

@@ -1,0 +1,47 @@
+//! TD3 losses (and DDPG's, which are TD3's with one critic, policy delay 1 and no target
+//! smoothing): clipped double-Q targets from the target actor with smoothing noise, the critics
+//! every update, the actor (−Q1) and both Polyak updates every `policy_delay` updates.
+use super::agent::{Agent, UpdateStats};
+use super::buffer::Batch;
+use super::nets::min_heads;
+use anyhow::Result;
+
+pub fn update(agent: &mut Agent, batch: &Batch) -> Result<UpdateStats> {
+    let rows = batch.obs.dim(0)?;
+    let target = if agent.skips_targets(batch) {
+        batch.rew.clone()
+    } else {
+        let actor_target = agent.actor_target.clone().expect("TD3/DDPG always have an actor target");
+        let (next_a, _) = agent.actor.forward(&actor_target, &batch.next_obs)?;
+        let noise = agent.hp.target_policy_noise();
+        let next_a = if noise > 0.0 {
+            let clip = agent.hp.target_noise_clip();
+            (next_a + smoothing_noise(agent, rows, noise, clip)?)?.clamp(-1.0, 1.0)?
+        } else {
+            next_a
+        };
+        let next_q = min_heads(&agent.critic.q(&agent.critic_target, &batch.next_obs, &next_a)?)?;
+        agent.bellman(batch, &next_q)?
+    };
+
+    // Critics: Σ_heads MSE(Q_i, y) (no ½, as SB3's TD3).
+    let q = agent.critic.q(&agent.critic_p.live(), &batch.obs, &batch.act)?;
+    let critic_loss = q.broadcast_sub(&target)?.sqr()?.sum_keepdim(1)?.mean_all()?;
+    agent.critic_opt.step(&agent.critic_p, &critic_loss.backward()?)?;
+
+    let mut actor_loss = None;
+    if agent.updates % agent.hp.policy_delay() == 0 {
+        let (a_pi, _) = agent.actor.forward(&agent.actor_p.live(), &batch.obs)?;
+        let loss = (agent.critic.q1(&agent.critic_p.detached(), &batch.obs, &a_pi)?.mean_all()? * -1.0)?;
+        agent.actor_opt.step(&agent.actor_p, &loss.backward()?)?;
+        agent.polyak_critic()?;
+        agent.polyak_actor()?;
+        actor_loss = Some(loss.to_scalar::<f32>()? as f64);
+    }
+    Ok(UpdateStats { critic_loss: critic_loss.to_scalar::<f32>()? as f64, actor_loss, ent_coef: None, ent_coef_loss: None })
+}
+
+/// Target policy smoothing: N(0, σ²) clipped to [−c, c].
+pub fn smoothing_noise(agent: &mut Agent, rows: usize, std: f64, clip: f64) -> Result<candle_core::Tensor> {
+    Ok(agent.target_noise(rows, std)?.clamp(-clip, clip)?)
+}

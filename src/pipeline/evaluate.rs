@@ -1,0 +1,58 @@
+//! Deterministic evaluation of a policy on held-out scenes: episode j throws at the scene drawn
+//! from `seed + j`, across threads each owning a task; results do not depend on the thread count.
+use super::task::Task;
+use crate::experiments::parallel::on_workers;
+use crate::experiments::stats::wilson95;
+use crate::learning::policy::{Explore, Policy};
+use anyhow::Result;
+use rand::SeedableRng;
+use serde::Serialize;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct EvalSummary {
+    pub episodes: usize,
+    pub success_rate: f64,
+    pub ci95: [f64; 2],
+    pub collision_rate: f64,
+    pub mean_reward: f64,
+    /// Throws the simulator could not score (counted as failures).
+    pub invalid: usize,
+}
+
+pub fn evaluate<T: Task>(
+    policy: &Policy,
+    make_task: impl Fn() -> Result<T> + Sync,
+    episodes: usize,
+    seed: u64,
+    threads: usize,
+) -> Result<EvalSummary> {
+    let next = AtomicUsize::new(0);
+    let per_thread = on_workers(threads.clamp(1, episodes.max(1)), |_| {
+        let mut task = make_task()?;
+        let mut obs = Vec::new();
+        // Deterministic acting draws no noise; the RNG is only there to satisfy the signature.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+        let mut out = Vec::new();
+        loop {
+            let j = next.fetch_add(1, Ordering::Relaxed);
+            if j >= episodes {
+                return Ok(out);
+            }
+            task.reset(seed + j as u64, &mut obs)?;
+            let action = policy.act(&obs, 1, Explore::Deterministic, &mut rng)?;
+            out.push(task.step(&action)?);
+        }
+    })?;
+    let results: Vec<_> = per_thread.into_iter().flatten().collect();
+    let n = results.len();
+    let successes = results.iter().filter(|r| r.valid && r.success).count();
+    Ok(EvalSummary {
+        episodes: n,
+        success_rate: successes as f64 / n.max(1) as f64,
+        ci95: wilson95(successes, n),
+        collision_rate: results.iter().filter(|r| r.collision).count() as f64 / n.max(1) as f64,
+        mean_reward: results.iter().map(|r| if r.valid { r.reward } else { 0.0 }).sum::<f64>() / n.max(1) as f64,
+        invalid: results.iter().filter(|r| !r.valid).count(),
+    })
+}

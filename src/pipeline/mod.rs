@@ -1,0 +1,10 @@
+//! The training pipeline: tasks as the learner sees them, the worker pool and the learner loop,
+//! evaluation, and what a run writes (logs, checkpoints, the policy).
+pub mod evaluate;
+pub mod policy_file;
+pub mod progress_bar;
+pub mod run_log;
+pub mod settings;
+pub mod task;
+pub mod trainer;
+pub mod workers;

@@ -1,0 +1,174 @@
+//! The worker pool: W threads, each owning a task (its own MjData), act with the newest actor
+//! snapshot the learner published and send finished episodes through a crossbeam channel; the
+//! learner (this thread) stores them, updates, and publishes a snapshot every `publish_every`
+//! updates. The update-to-data ratio holds because each side waits for the other: the learner
+//! blocks when it owes no update, and a worker may not start an episode more than `max_lead`
+//! ahead of what the learner's update count allows.
+use super::task::StepResult;
+use super::trainer::{MakeTask, Trainer, train_scene_seed, splitmix64};
+use crate::learning::policy::{Explore, Policy};
+use anyhow::{Result, anyhow};
+use crossbeam::channel::{self, RecvTimeoutError};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+struct Finished {
+    obs: Vec<f32>,
+    act: Vec<f32>,
+    result: StepResult,
+}
+
+/// What the learner shares with the workers.
+struct Shared {
+    policy: Mutex<Arc<Policy>>,
+    version: AtomicU64,
+    next_episode: AtomicU64,
+    /// Episodes allowed to start: learning_starts + updates / UTD + max_lead.
+    allowed: AtomicU64,
+    stop: AtomicBool,
+}
+
+impl Trainer {
+    pub fn run_workers(&mut self, make_task: MakeTask, workers: usize, interrupt: &AtomicBool) -> Result<()> {
+        let total = self.cfg.train.steps;
+        let shared = Shared {
+            policy: Mutex::new(Arc::new(self.agent.policy()?)),
+            version: AtomicU64::new(self.agent.updates),
+            next_episode: AtomicU64::new(self.env_steps),
+            allowed: AtomicU64::new(self.allowed_episodes()),
+            stop: AtomicBool::new(false),
+        };
+        let explore = self.explore();
+        let (tx, rx) = channel::bounded::<Finished>(4 * workers.max(1));
+        let publish_every = self.cfg.train.publish_every;
+        let act_dim = self.agent.spec.act_dim;
+        let (seed, start) = (self.cfg.train.seed, self.env_steps);
+        let learning_starts = self.cfg.learner.learning_starts as u64;
+
+        std::thread::scope(|s| -> Result<()> {
+            let handles: Vec<_> = (0..workers)
+                .map(|w| {
+                    let tx = tx.clone();
+                    let shared = &shared;
+                    s.spawn(move || -> Result<()> {
+                        let r = worker(w, shared, tx, make_task, explore, act_dim, total, learning_starts, seed, start);
+                        if r.is_err() {
+                            shared.stop.store(true, Ordering::Relaxed);
+                        }
+                        r
+                    })
+                })
+                .collect();
+            drop(tx);
+
+            let learner = (|| -> Result<()> {
+                loop {
+                    if interrupt.load(Ordering::Relaxed) || shared.stop.load(Ordering::Relaxed) {
+                        return Ok(());
+                    }
+                    if self.env_steps >= total && !self.updates_owed() {
+                        return Ok(());
+                    }
+                    if self.updates_owed() {
+                        self.update()?;
+                        shared.allowed.store(self.allowed_episodes(), Ordering::Release);
+                        if self.agent.updates % publish_every == 0 {
+                            *shared.policy.lock().map_err(|_| anyhow!("policy lock poisoned"))? = Arc::new(self.agent.policy()?);
+                            shared.version.store(self.agent.updates, Ordering::Release);
+                        }
+                        // Take whatever arrived meanwhile without waiting.
+                        while let Ok(f) = rx.try_recv() {
+                            self.finish_episode(f, make_task, workers)?;
+                        }
+                        continue;
+                    }
+                    match rx.recv_timeout(Duration::from_millis(50)) {
+                        Ok(f) => self.finish_episode(f, make_task, workers)?,
+                        Err(RecvTimeoutError::Timeout) => {}
+                        Err(RecvTimeoutError::Disconnected) => {
+                            if self.env_steps < total {
+                                return Err(anyhow!("the workers stopped after {} of {total} episodes", self.env_steps));
+                            }
+                        }
+                    }
+                }
+            })();
+            shared.stop.store(true, Ordering::Relaxed);
+            drop(rx);
+            let mut first_err = learner.err();
+            for h in handles {
+                let r = h.join().unwrap_or_else(|_| Err(anyhow!("a worker thread panicked")));
+                if let (Err(e), None) = (r, first_err.as_ref()) {
+                    first_err = Some(e);
+                }
+            }
+            first_err.map_or(Ok(()), Err)
+        })?;
+        if interrupt.load(Ordering::Relaxed) {
+            self.checkpoint()?;
+        }
+        Ok(())
+    }
+
+    fn allowed_episodes(&self) -> u64 {
+        let ls = self.cfg.learner.learning_starts as u64;
+        ls + (self.agent.updates as f64 / self.cfg.learner.updates_per_step).floor() as u64 + self.cfg.train.max_lead
+    }
+
+    fn finish_episode(&mut self, f: Finished, make_task: MakeTask, eval_threads: usize) -> Result<()> {
+        self.ingest(&f.obs, &f.act, &f.result)?;
+        self.after_step(make_task, eval_threads)
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn worker(
+    w: usize,
+    shared: &Shared,
+    tx: channel::Sender<Finished>,
+    make_task: MakeTask,
+    explore: Explore,
+    act_dim: usize,
+    total: u64,
+    learning_starts: u64,
+    seed: u64,
+    start: u64,
+) -> Result<()> {
+    let mut task = make_task()?;
+    let mut rng = ChaCha8Rng::seed_from_u64(splitmix64(seed ^ splitmix64(w as u64 + 1) ^ start));
+    let mut policy = shared.policy.lock().map_err(|_| anyhow!("policy lock poisoned"))?.clone();
+    loop {
+        if shared.stop.load(Ordering::Relaxed) {
+            return Ok(());
+        }
+        // Claim an episode only when the update-to-data ratio allows it.
+        let next = shared.next_episode.load(Ordering::Acquire);
+        if next >= total {
+            return Ok(());
+        }
+        if next >= shared.allowed.load(Ordering::Acquire) {
+            std::thread::sleep(Duration::from_micros(200));
+            continue;
+        }
+        if shared.next_episode.compare_exchange(next, next + 1, Ordering::AcqRel, Ordering::Relaxed).is_err() {
+            continue;
+        }
+        if shared.version.load(Ordering::Acquire) != policy.version {
+            policy = shared.policy.lock().map_err(|_| anyhow!("policy lock poisoned"))?.clone();
+        }
+        let mut obs = Vec::new();
+        task.reset(train_scene_seed(seed, next), &mut obs)?;
+        let act = if next < learning_starts {
+            (0..act_dim).map(|_| rng.gen_range(-1.0f32..1.0)).collect()
+        } else {
+            policy.act(&obs, 1, explore, &mut rng)?
+        };
+        let result = task.step(&act)?;
+        if tx.send(Finished { obs, act, result }).is_err() {
+            return Ok(()); // the learner has stopped
+        }
+    }
+}

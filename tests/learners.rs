@@ -1,0 +1,167 @@
+//! The learners on a task with a known optimum, and the properties of their updates.
+use safethrow::config::Config;
+use safethrow::learning::agent::Agent;
+use safethrow::learning::buffer::{ReplayBuffer, Transition};
+use safethrow::learning::hyper::{Algo, LearnerConfig};
+use safethrow::learning::nets::InputSpec;
+use safethrow::pipeline::task::{QuadraticBandit, Task};
+use safethrow::pipeline::trainer::Trainer;
+use std::sync::atomic::AtomicBool;
+
+const OBS: usize = 3;
+const ACT: usize = 2;
+
+fn bandit() -> anyhow::Result<Box<dyn Task + Send>> {
+    Ok(Box::new(QuadraticBandit::new(OBS, ACT)))
+}
+
+fn bandit_config(algo: Algo, steps: u64) -> Config {
+    let mut cfg = Config::default();
+    cfg.learner = LearnerConfig { algo, hidden: vec![64, 64], learning_rate: 1e-3, batch_size: Some(64), ..Default::default() };
+    cfg.train.steps = steps;
+    cfg.train.eval_every = 0;
+    cfg.train.eval_episodes = 300;
+    cfg.train.seed = 5;
+    cfg
+}
+
+fn train(algo: Algo, steps: u64) -> Trainer {
+    let cfg = bandit_config(algo, steps);
+    let mut t = Trainer::new(&cfg, InputSpec::Flat { dim: OBS }, ACT, None).unwrap();
+    t.run_sync(&bandit, &AtomicBool::new(false)).unwrap();
+    t
+}
+
+/// What acting with a = 0 (the untrained actor's mean) earns on the evaluation scenes.
+fn zero_action_reward() -> f64 {
+    let mut task = QuadraticBandit::new(OBS, ACT);
+    let mut obs = Vec::new();
+    let cfg = Config::default();
+    (0..300).map(|j| {
+        task.reset(cfg.train.eval_seed + j, &mut obs).unwrap();
+        task.step(&[0.0; ACT]).unwrap().reward
+    }).sum::<f64>() / 300.0
+}
+
+fn assert_solves(algo: Algo) {
+    let t = train(algo, 2500);
+    let e = t.last_eval.expect("final evaluation");
+    let base = zero_action_reward();
+    // Optimum 1.0; the untrained policy earns `base` (≈ 0.8). Near-optimal: within 0.02.
+    assert!(e.mean_reward > 0.98, "{algo:?}: evaluation reward {} (zero action {base})", e.mean_reward);
+    assert!(base < 0.9, "the bandit must not be solved by the zero action ({base})");
+}
+
+#[test]
+fn sac_solves_the_quadratic_bandit() {
+    assert_solves(Algo::Sac);
+}
+
+#[test]
+fn td3_solves_the_quadratic_bandit() {
+    assert_solves(Algo::Td3);
+}
+
+#[test]
+fn ddpg_solves_the_quadratic_bandit() {
+    assert_solves(Algo::Ddpg);
+}
+
+fn weights(a: &Agent) -> Vec<f32> {
+    a.actor_p.vars.iter().chain(&a.critic_p.vars).flat_map(|v| v.as_tensor().flatten_all().unwrap().to_vec1::<f32>().unwrap()).collect()
+}
+
+/// Bitwise equality, reporting the first difference rather than both vectors.
+fn assert_same(a: &[f32], b: &[f32], what: &str) {
+    assert_eq!(a.len(), b.len(), "{what}: lengths");
+    if let Some(i) = (0..a.len()).find(|&i| a[i].to_bits() != b[i].to_bits()) {
+        panic!("{what}: first difference at {i}: {} vs {}", a[i], b[i]);
+    }
+}
+
+#[test]
+fn sync_runs_are_bit_for_bit_reproducible() {
+    for algo in [Algo::Sac, Algo::Td3] {
+        let (a, b) = (train(algo, 300), train(algo, 300));
+        assert_same(&weights(&a.agent), &weights(&b.agent), &format!("{algo:?}"));
+        assert!(a.agent.updates == 200);
+        let c = { let mut cfg = bandit_config(algo, 300); cfg.train.seed = 6; let mut t = Trainer::new(&cfg, InputSpec::Flat { dim: OBS }, ACT, None).unwrap(); t.run_sync(&bandit, &AtomicBool::new(false)).unwrap(); t };
+        assert_ne!(weights(&a.agent), weights(&c.agent), "another seed must give other weights");
+    }
+}
+
+/// A buffer of one-step transitions with varied rewards.
+fn terminal_buffer(n: usize) -> ReplayBuffer {
+    let mut b = ReplayBuffer::new(n, OBS, ACT).unwrap();
+    for i in 0..n {
+        let x = i as f32 / n as f32;
+        let o = [x, 1.0 - x, 0.5 * x];
+        b.push(&Transition { obs: &o, act: &[x - 0.5, 0.3], reward: x * x, next_obs: &o, done: true }).unwrap();
+    }
+    b
+}
+
+#[test]
+fn terminal_shortcut_gives_the_same_update_as_the_general_path() {
+    for algo in [Algo::Sac, Algo::Td3, Algo::Ddpg] {
+        let hp = LearnerConfig { algo, hidden: vec![32, 32], batch_size: Some(16), ..Default::default() };
+        let general = LearnerConfig { skip_terminal_targets: false, ..hp.clone() };
+        let mut fast = Agent::new(&hp, InputSpec::Flat { dim: OBS }, ACT, 9).unwrap();
+        let mut full = Agent::new(&general, InputSpec::Flat { dim: OBS }, ACT, 9).unwrap();
+        let batch = terminal_buffer(16).gather(&(0..16).collect::<Vec<_>>()).unwrap();
+        assert!(batch.all_terminal);
+        for _ in 0..3 {
+            let (s1, s2) = (fast.update(&batch).unwrap(), full.update(&batch).unwrap());
+            assert_eq!(s1.critic_loss, s2.critic_loss, "{algo:?}");
+        }
+        assert_same(&weights(&fast), &weights(&full), &format!("{algo:?}"));
+    }
+}
+
+#[test]
+fn polyak_moves_targets_by_tau() {
+    let hp = LearnerConfig { algo: Algo::Td3, hidden: vec![8], ..Default::default() };
+    let mut a = Agent::new(&hp, InputSpec::Flat { dim: OBS }, ACT, 1).unwrap();
+    let before: Vec<f32> = a.critic_target[0].flatten_all().unwrap().to_vec1().unwrap();
+    // Move the online weights by +1 everywhere, then average once.
+    let shifted = (a.critic_p.vars[0].as_tensor() + 1.0).unwrap();
+    a.critic_p.vars[0].set(&shifted).unwrap();
+    a.polyak_critic().unwrap();
+    let after: Vec<f32> = a.critic_target[0].flatten_all().unwrap().to_vec1().unwrap();
+    for (b, t) in before.iter().zip(&after) {
+        // target ← (1 − τ)·target + τ·(target + 1) = target + τ.
+        assert!((t - b - 0.005).abs() < 1e-6, "{b} → {t}");
+    }
+}
+
+#[test]
+fn entropy_coefficient_falls_when_entropy_is_above_target_and_rises_below() {
+    let batch = terminal_buffer(32).gather(&(0..32).collect::<Vec<_>>()).unwrap();
+    // A target far below any reachable entropy → α must shrink; far above → α must grow.
+    for (target, shrinks) in [(-50.0, true), (50.0, false)] {
+        let hp = LearnerConfig { algo: Algo::Sac, hidden: vec![16], target_entropy: Some(target), ..Default::default() };
+        let mut a = Agent::new(&hp, InputSpec::Flat { dim: OBS }, ACT, 2).unwrap();
+        let before = a.entropy.as_ref().unwrap().alpha().unwrap();
+        a.update(&batch).unwrap();
+        let after = a.entropy.as_ref().unwrap().alpha().unwrap();
+        assert_eq!(after < before, shrinks, "target {target}: α {before} → {after}");
+    }
+}
+
+#[test]
+fn checkpoint_state_round_trips() {
+    let batch = terminal_buffer(16).gather(&(0..16).collect::<Vec<_>>()).unwrap();
+    let hp = LearnerConfig { algo: Algo::Sac, hidden: vec![16, 16], batch_size: Some(16), ..Default::default() };
+    let mut a = Agent::new(&hp, InputSpec::Flat { dim: OBS }, ACT, 3).unwrap();
+    a.update(&batch).unwrap();
+    let path = std::env::temp_dir().join(format!("safethrow-agent-{}.safetensors", std::process::id()));
+    candle_core::safetensors::save(&a.state_tensors().unwrap(), &path).unwrap();
+    let mut b = Agent::new(&hp, InputSpec::Flat { dim: OBS }, ACT, 99).unwrap();
+    b.load_state(&candle_core::safetensors::load(&path, &candle_core::Device::Cpu).unwrap()).unwrap();
+    assert_same(&weights(&a), &weights(&b), "after loading");
+    // The next update is identical too: optimizer moments, α and the noise stream came along.
+    a.update(&batch).unwrap();
+    b.update(&batch).unwrap();
+    assert_same(&weights(&a), &weights(&b), "one update later");
+    std::fs::remove_file(&path).ok();
+}
