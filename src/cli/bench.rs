@@ -19,6 +19,25 @@ pub enum What {
         #[arg(long)]
         json: bool,
     },
+    /// Learner updates per second on synthetic batches of the real shapes.
+    Learner {
+        #[arg(long, value_enum, default_value = "sac")]
+        algo: crate::learning::hyper::Algo,
+        #[arg(long, value_enum, default_value = "epr")]
+        repr: crate::pipeline::settings::Repr,
+        #[arg(long, default_value_t = 15)]
+        grid: usize,
+        /// EPR obstacle count (sets the input width).
+        #[arg(long, default_value_t = 3)]
+        obstacles: usize,
+        /// Threads for the matrix arithmetic (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        #[arg(long, default_value_t = 10.0)]
+        seconds: f64,
+        #[arg(long)]
+        json: bool,
+    },
     /// Physics fidelity of the configured timestep against a finer reference.
     Fidelity {
         /// Timestep to check (s); defaults to the config's.
@@ -54,6 +73,29 @@ pub fn run(cfg: Config, what: What) -> Result<()> {
                     r.throws, r.object, r.obstacles, r.success_rate, r.collision_rate, r.hand_contact_rate, r.invalid
                 )?;
                 Ok(())
+            }
+        }
+        What::Learner { algo, repr, grid, obstacles, threads, seconds, json } => {
+            let mut cfg = cfg;
+            cfg.learner.algo = algo;
+            cfg.pfr.grid = grid;
+            cfg.validate()?;
+            if !(seconds > 0.0) {
+                bail!("--seconds must be positive");
+            }
+            let threads = threads.unwrap_or_else(crate::experiments::parallel::default_workers).max(1);
+            // SAFETY: set before any other thread of this process exists.
+            unsafe { std::env::set_var("RAYON_NUM_THREADS", threads.to_string()) };
+            let obstacles = crate::pipeline::settings::Obstacles::Fixed(obstacles);
+            let input = crate::pipeline::task::input_spec(&cfg, repr, obstacles)?;
+            let r = crate::experiments::bench_learner::bench_learner(&cfg, input, threads, seconds)?;
+            if json {
+                print_json(&r)
+            } else {
+                say!(
+                    "{} {:?} batch {}: {:.1} updates/s ({:.2} ms/update) on {} threads; actor {} and critic {} parameters",
+                    r.algo, r.input, r.batch_size, r.updates_per_s, r.ms_per_update, r.threads, r.parameters_actor, r.parameters_critic
+                )
             }
         }
         What::Fidelity { timestep, reference, throws, seed, json } => {

@@ -3,8 +3,10 @@ mod baseline;
 mod bench;
 mod demo;
 mod episode;
+mod eval;
 mod oracle;
 mod render;
+mod train;
 
 use crate::config::Config;
 use anyhow::Result;
@@ -44,6 +46,10 @@ enum Command {
         #[command(subcommand)]
         what: demo::What,
     },
+    /// Train a policy (SAC, TD3 or DDPG on EPR or PFR) with a pool of simulation workers.
+    Train(train::Args),
+    /// Evaluate a trained policy per object and obstacle count on held-out scenes.
+    Eval(eval::Args),
     /// Print the resolved configuration (file + defaults) as JSON.
     Config,
 }
@@ -67,6 +73,8 @@ pub fn run() -> Result<()> {
         Command::Bench { what } => bench::run(cfg, what),
         Command::Render { what } => render::run(cfg, what),
         Command::Demo { what } => demo::run(cfg, what),
+        Command::Train(a) => train::run(cfg, a),
+        Command::Eval(a) => eval::run(cfg, a),
         Command::Config => print_json(&cfg),
     }
 }

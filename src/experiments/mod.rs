@@ -6,3 +6,4 @@ pub mod fidelity;
 pub mod oracle;
 pub mod parallel;
 pub mod stats;
+pub mod bench_learner;

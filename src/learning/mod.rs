@@ -5,6 +5,7 @@ pub mod agent;
 pub mod buffer;
 pub mod conv;
 pub mod ddpg;
+pub mod fused;
 pub mod hyper;
 pub mod nets;
 pub mod noise;

@@ -2,6 +2,7 @@
 //! PFR: a two-layer CNN over the M×M grid, a 256-unit layer, then the kernel block appended)
 //! followed by 2×256 ReLU MLPs. Parameters live outside (see `params`), so `forward` takes them.
 use super::conv::{self, Im2Col};
+use super::fused::LinearOp;
 use super::params::ParamBuilder;
 use anyhow::Result;
 use candle_core::{D, Tensor};
@@ -47,7 +48,12 @@ impl Linear {
     }
 
     pub fn forward(&self, p: &[Tensor], x: &Tensor) -> Result<Tensor> {
-        Ok(x.matmul(&p[self.w])?.broadcast_add(&p[self.b])?)
+        self.apply(p, x, false)
+    }
+
+    /// act(x·W + b) as one fused node (see `fused`).
+    pub fn apply(&self, p: &[Tensor], x: &Tensor, relu: bool) -> Result<Tensor> {
+        Ok(x.contiguous()?.apply_op3(&p[self.w].contiguous()?, &p[self.b].contiguous()?, LinearOp { relu })?)
     }
 }
 
@@ -67,10 +73,7 @@ impl Mlp {
     pub fn forward(&self, p: &[Tensor], x: &Tensor) -> Result<Tensor> {
         let mut h = x.clone();
         for (i, layer) in self.layers.iter().enumerate() {
-            h = layer.forward(p, &h)?;
-            if self.relu_out || i + 1 < self.layers.len() {
-                h = h.relu()?;
-            }
+            h = layer.apply(p, &h, self.relu_out || i + 1 < self.layers.len())?;
         }
         Ok(h)
     }
@@ -116,9 +119,9 @@ impl Encoder {
                 let (s1, s2) = (conv::out_side(*side), conv::out_side(conv::out_side(*side)));
                 let grid = obs.narrow(1, 0, side * side)?.contiguous()?.reshape((b, *side, *side, 1))?;
                 let cols1 = grid.detach().apply_op1_no_bwd(&Im2Col)?;
-                let h1 = conv1.forward(p, &cols1)?.relu()?.reshape((b, s1, s1, CONV1))?;
-                let h2 = conv2.forward(p, &h1.apply_op1(Im2Col)?)?.relu()?.reshape((b, s2 * s2 * CONV2))?;
-                let f = dense.forward(p, &h2)?.relu()?;
+                let h1 = conv1.apply(p, &cols1, true)?.reshape((b, s1, s1, CONV1))?;
+                let h2 = conv2.apply(p, &h1.apply_op1(Im2Col)?, true)?.reshape((b, s2 * s2 * CONV2))?;
+                let f = dense.apply(p, &h2, true)?;
                 Ok(Tensor::cat(&[&f, &obs.narrow(1, side * side, *extra)?], 1)?)
             }
         }

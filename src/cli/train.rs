@@ -1,0 +1,209 @@
+//! `safethrow train`: a fresh run into --out, or --resume DIR to continue one.
+use super::say;
+use crate::config::Config;
+use crate::learning::hyper::Algo;
+use crate::pipeline::run_log::{EVAL, PROGRESS};
+use crate::pipeline::settings::{Obstacles, Repr};
+use crate::pipeline::task::{Task, ThrowTask, input_spec};
+use crate::pipeline::trainer::{CHECKPOINT, POLICY, Trainer};
+use anyhow::{Context, Result, bail};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Set by Ctrl-C: the trainer checkpoints and returns.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+pub const RUN_CONFIG: &str = "config.json";
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    #[arg(long, value_enum)]
+    algo: Option<Algo>,
+    #[arg(long, value_enum)]
+    repr: Option<Repr>,
+    /// PFR grid size M.
+    #[arg(long)]
+    grid: Option<usize>,
+    /// 0..=8 obstacles per scene, or `mixed` (0–5 drawn per episode; PFR only).
+    #[arg(long)]
+    obstacles: Option<Obstacles>,
+    #[arg(long)]
+    object: Option<crate::task::objects::ObjectKind>,
+    /// Total environment steps (with --resume: the new total).
+    #[arg(long)]
+    steps: Option<u64>,
+    #[arg(long)]
+    workers: Option<usize>,
+    #[arg(long)]
+    learner_threads: Option<usize>,
+    #[arg(long)]
+    seed: Option<u64>,
+    /// One thread, in order: bit-for-bit reproducible from the seed.
+    #[arg(long)]
+    sync: bool,
+    #[arg(long)]
+    eval_every: Option<u64>,
+    #[arg(long)]
+    eval_episodes: Option<usize>,
+    /// Allow more threads than cores.
+    #[arg(long)]
+    oversubscribe: bool,
+    /// Output folder of a new run.
+    #[arg(long, conflicts_with = "resume")]
+    out: Option<PathBuf>,
+    /// Continue the run in this folder.
+    #[arg(long)]
+    resume: Option<PathBuf>,
+    /// Replace the run already in --out.
+    #[arg(long)]
+    force: bool,
+}
+
+impl Args {
+    /// CLI overrides on top of the config file (or the defaults).
+    fn apply(&self, cfg: &mut Config) {
+        let t = &mut cfg.train;
+        if let Some(a) = self.algo {
+            cfg.learner.algo = a;
+        }
+        if let Some(r) = self.repr {
+            t.repr = r;
+        }
+        if let Some(g) = self.grid {
+            cfg.pfr.grid = g;
+        }
+        if let Some(o) = self.obstacles {
+            t.obstacles = o;
+        }
+        if let Some(o) = self.object {
+            t.object = o;
+        }
+        if let Some(s) = self.steps {
+            t.steps = s;
+        }
+        if let Some(w) = self.workers {
+            t.workers = w;
+        }
+        if let Some(l) = self.learner_threads {
+            t.learner_threads = l;
+        }
+        if let Some(s) = self.seed {
+            t.seed = s;
+        }
+        if let Some(e) = self.eval_every {
+            t.eval_every = e;
+        }
+        if let Some(e) = self.eval_episodes {
+            t.eval_episodes = e;
+        }
+        t.sync |= self.sync;
+        t.oversubscribe |= self.oversubscribe;
+    }
+}
+
+pub fn run(cfg: Config, args: Args) -> Result<()> {
+    let (cfg, dir, resuming) = match (&args.resume, &args.out) {
+        (Some(dir), _) => {
+            let mut cfg = read_run_config(dir)?;
+            if let Some(s) = args.steps {
+                cfg.train.steps = s;
+            }
+            if let Some(w) = args.workers {
+                cfg.train.workers = w;
+            }
+            (cfg, dir.clone(), true)
+        }
+        (None, Some(out)) => {
+            let mut cfg = cfg;
+            args.apply(&mut cfg);
+            prepare_out(out, args.force)?;
+            (cfg, out.clone(), false)
+        }
+        (None, None) => bail!("give --out DIR for a new run or --resume DIR to continue one"),
+    };
+    cfg.validate()?;
+    cfg.train.check_thread_budget()?;
+    let tc = cfg.train.clone();
+    let input = input_spec(&cfg, tc.repr, tc.obstacles)?;
+    // The learner's matrix arithmetic gets exactly its budget of threads (candle's gemm reads this).
+    // SAFETY: set before any other thread of this process exists.
+    unsafe { std::env::set_var("RAYON_NUM_THREADS", if tc.sync { 1 } else { tc.learner_threads }.to_string()) };
+    let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::Relaxed));
+
+    let mut trainer = if resuming {
+        let t = Trainer::resume(&cfg, input, 4, &dir)?;
+        if t.env_steps >= tc.steps {
+            bail!("the run in {} already has {} steps; pass --steps N with N above that to continue", dir.display(), t.env_steps);
+        }
+        t
+    } else {
+        let mut resolved = cfg.clone();
+        resolved.learner = cfg.learner.resolved(4);
+        std::fs::write(dir.join(RUN_CONFIG), serde_json::to_string_pretty(&resolved)?)
+            .with_context(|| format!("cannot write {}", dir.join(RUN_CONFIG).display()))?;
+        Trainer::new(&resolved, input, 4, Some(&dir))?
+    };
+    let make_task = |cfg: &Config| {
+        let cfg = cfg.clone();
+        move || -> Result<Box<dyn Task + Send>> { Ok(Box::new(ThrowTask::new(&cfg, tc.repr, tc.object, tc.obstacles)?)) }
+    };
+    let make = make_task(&cfg);
+    let workers = tc.resolved_workers();
+    if tc.sync {
+        trainer.run_sync(&make, &INTERRUPTED)?;
+    } else {
+        trainer.run_workers(&make, workers, &INTERRUPTED)?;
+    }
+    if INTERRUPTED.load(Ordering::Relaxed) {
+        say!("interrupted at step {}: checkpoint written to {}; continue with `safethrow train --resume {}`", trainer.env_steps, dir.join(CHECKPOINT).display(), dir.display())?;
+        return Ok(());
+    }
+    let e = trainer.last_eval.context("the run ended without an evaluation")?;
+    say!(
+        "{} {} {} obstacles={}: evaluation success {:.3} [{:.3}, {:.3}], collision {:.3}, reward {:.3} over {} held-out scenes at step {} ({:.0} s); policy in {}",
+        cfg.learner.algo.name(),
+        match tc.repr { Repr::Epr => "EPR".to_string(), Repr::Pfr => format!("PFR{}", cfg.pfr.grid) },
+        tc.object,
+        tc.obstacles,
+        e.success_rate,
+        e.ci95[0],
+        e.ci95[1],
+        e.collision_rate,
+        e.mean_reward,
+        e.episodes,
+        trainer.env_steps,
+        trainer.wall_s(),
+        dir.join(POLICY).display()
+    )
+}
+
+pub fn read_run_config(dir: &Path) -> Result<Config> {
+    let path = dir.join(RUN_CONFIG);
+    if !path.exists() {
+        bail!("{} holds no run ({} is missing)", dir.display(), RUN_CONFIG);
+    }
+    Config::from_file(&path)
+}
+
+/// A new run's folder: created if absent; one holding another run is refused unless --force.
+fn prepare_out(out: &Path, force: bool) -> Result<()> {
+    let files = [RUN_CONFIG, PROGRESS, EVAL, CHECKPOINT, POLICY];
+    let taken = files.iter().any(|f| out.join(f).exists());
+    if taken && !force {
+        bail!("{} already holds a run: pass --resume {} to continue it or --force to replace it", out.display(), out.display());
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    if taken {
+        for f in files {
+            let p = out.join(f);
+            if p.exists() {
+                std::fs::remove_file(&p).with_context(|| format!("cannot remove {}", p.display()))?;
+            }
+        }
+        let tb = out.join("tb");
+        if tb.exists() {
+            std::fs::remove_dir_all(&tb).with_context(|| format!("cannot remove {}", tb.display()))?;
+        }
+    }
+    Ok(())
+}
