@@ -165,3 +165,20 @@ fn checkpoint_state_round_trips() {
     assert_same(&weights(&a), &weights(&b), "one update later");
     std::fs::remove_file(&path).ok();
 }
+
+/// Targets and snapshots stay outside the autograd graph, so nothing from earlier updates is
+/// kept alive (a chained graph here once grew a run to 24 GB).
+#[test]
+fn targets_and_snapshots_hold_no_graph() {
+    let batch = terminal_buffer(16).gather(&(0..16).collect::<Vec<_>>()).unwrap();
+    for algo in [Algo::Sac, Algo::Td3] {
+        let hp = LearnerConfig { algo, hidden: vec![8], batch_size: Some(16), skip_terminal_targets: false, ..Default::default() };
+        let mut a = Agent::new(&hp, InputSpec::Flat { dim: OBS }, ACT, 4).unwrap();
+        for _ in 0..3 {
+            a.update(&batch).unwrap();
+        }
+        assert!(a.critic_target.iter().all(|t| !t.track_op()), "{algo:?} critic target");
+        assert!(a.actor_target.iter().flatten().all(|t| !t.track_op()), "{algo:?} actor target");
+        assert!(a.policy().unwrap().params.iter().all(|t| !t.track_op()), "{algo:?} snapshot");
+    }
+}

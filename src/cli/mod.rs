@@ -5,6 +5,7 @@ mod demo;
 mod episode;
 mod eval;
 mod oracle;
+mod plot;
 mod render;
 mod train;
 
@@ -50,6 +51,8 @@ enum Command {
     Train(train::Args),
     /// Evaluate a trained policy per object and obstacle count on held-out scenes.
     Eval(eval::Args),
+    /// Draw a run's learning curve (training and evaluation success, reward) as a PNG.
+    Plot(plot::Args),
     /// Print the resolved configuration (file + defaults) as JSON.
     Config,
 }
@@ -75,6 +78,7 @@ pub fn run() -> Result<()> {
         Command::Demo { what } => demo::run(cfg, what),
         Command::Train(a) => train::run(cfg, a),
         Command::Eval(a) => eval::run(cfg, a),
+        Command::Plot(a) => plot::run(cfg, a),
         Command::Config => print_json(&cfg),
     }
 }

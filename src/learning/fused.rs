@@ -1,10 +1,10 @@
 //! A fused dense layer y = act(x·W + b) as one autograd node with its own backward, calling the
-//! `gemm` kernels directly. candle's composed version (matmul, broadcast add, ReLU) records
+//! matrix kernels directly (`blas`: MKL if installed, else gemm). candle's composed version (matmul, broadcast add, ReLU) records
 //! three nodes, and its backward allocates a zero tensor per edge and always computes every
 //! gradient; this one skips dx when x is data and dW, db when the weights are a detached view
 //! (the actor loss reads the critic that way), which halves the critic's share of that loss.
 use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Storage, Tensor};
-use gemm::Parallelism;
+use super::blas::{Operand, matmul};
 
 #[derive(Debug, Clone, Copy)]
 pub struct LinearOp {
@@ -17,35 +17,12 @@ fn slice<'a>(s: &'a CpuStorage, l: &Layout, what: &str) -> candle_core::Result<&
     Ok(&v[a..b])
 }
 
-fn parallelism(flops: usize) -> Parallelism {
-    let threads = candle_core::utils::get_num_threads();
-    // Splitting small products costs more in synchronisation than it saves.
-    if threads > 1 && flops > 4_000_000 { Parallelism::Rayon(threads) } else { Parallelism::None }
-}
-
-/// dst[m×n] = lhs·rhs with explicit (row, column) strides for each operand.
-#[allow(clippy::too_many_arguments)]
-fn matmul(dst: &mut [f32], m: usize, n: usize, k: usize, lhs: &[f32], lhs_rs: usize, lhs_cs: usize, rhs: &[f32], rhs_rs: usize, rhs_cs: usize) {
-    debug_assert!(dst.len() >= m * n);
-    // SAFETY: every index i·rs + j·cs stays inside the slices for the shapes passed (checked by
-    // the callers' shape checks), and dst does not alias the operands.
-    unsafe {
-        gemm::gemm(
-            m, n, k,
-            dst.as_mut_ptr(), 1, n as isize, false,
-            lhs.as_ptr(), lhs_cs as isize, lhs_rs as isize,
-            rhs.as_ptr(), rhs_cs as isize, rhs_rs as isize,
-            0.0, 1.0, false, false, false,
-            parallelism(2 * m * n * k),
-        );
-    }
-}
-
-fn read(t: &Tensor) -> candle_core::Result<Vec<f32>> {
+/// Runs `f` on the f32 data of a contiguous tensor without copying it.
+fn with_data<R>(t: &Tensor, f: impl FnOnce(&[f32]) -> candle_core::Result<R>) -> candle_core::Result<R> {
     let t = t.contiguous()?;
     let (storage, layout) = t.storage_and_layout();
     let Storage::Cpu(s) = &*storage else { candle_core::bail!("fused linear runs on the CPU") };
-    Ok(slice(s, layout, "tensor")?.to_vec())
+    f(slice(s, layout, "tensor")?)
 }
 
 impl CustomOp3 for LinearOp {
@@ -60,7 +37,7 @@ impl CustomOp3 for LinearOp {
         }
         let (x, w, b) = (slice(xs, xl, "x")?, slice(ws, wl, "W")?, slice(bs, bl, "b")?);
         let mut y = vec![0.0f32; rows * fan_out];
-        matmul(&mut y, rows, fan_out, fan_in, x, fan_in, 1, w, fan_out, 1);
+        matmul(&mut y, rows, fan_out, fan_in, Operand { data: x, rs: fan_in, cs: 1 }, Operand { data: w, rs: fan_out, cs: 1 });
         for row in y.chunks_exact_mut(fan_out) {
             for (v, bias) in row.iter_mut().zip(b) {
                 *v += bias;
@@ -75,30 +52,37 @@ impl CustomOp3 for LinearOp {
     fn bwd(&self, x: &Tensor, w: &Tensor, _b: &Tensor, res: &Tensor, grad: &Tensor) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
         let (rows, fan_in) = x.dims2()?;
         let fan_out = w.dim(1)?;
-        let mut g = read(grad)?;
+        let mut g = with_data(grad, |g| Ok(g.to_vec()))?;
         if self.relu {
             // ReLU passes the gradient where its output was positive.
-            for (gv, yv) in g.iter_mut().zip(read(res)?) {
-                if yv <= 0.0 {
-                    *gv = 0.0;
+            with_data(res, |y| {
+                for (gv, yv) in g.iter_mut().zip(y) {
+                    if *yv <= 0.0 {
+                        *gv = 0.0;
+                    }
                 }
-            }
+                Ok(())
+            })?;
         }
         let dev = x.device();
         let dx = if x.track_op() {
-            let wv = read(w)?;
             let mut dx = vec![0.0f32; rows * fan_in];
             // dx = g·Wᵀ: Wᵀ(j, i) = W[i·out + j].
-            matmul(&mut dx, rows, fan_in, fan_out, &g, fan_out, 1, &wv, 1, fan_out);
+            with_data(w, |wv| {
+                matmul(&mut dx, rows, fan_in, fan_out, Operand { data: &g, rs: fan_out, cs: 1 }, Operand { data: wv, rs: 1, cs: fan_out });
+                Ok(())
+            })?;
             Some(Tensor::from_vec(dx, (rows, fan_in), dev)?)
         } else {
             None
         };
         let (dw, db) = if w.track_op() {
-            let xv = read(x)?;
             let mut dw = vec![0.0f32; fan_in * fan_out];
             // dW = xᵀ·g: xᵀ(i, r) = x[r·in + i].
-            matmul(&mut dw, fan_in, fan_out, rows, &xv, 1, fan_in, &g, fan_out, 1);
+            with_data(x, |xv| {
+                matmul(&mut dw, fan_in, fan_out, rows, Operand { data: xv, rs: 1, cs: fan_in }, Operand { data: &g, rs: fan_out, cs: 1 });
+                Ok(())
+            })?;
             let mut db = vec![0.0f32; fan_out];
             for row in g.chunks_exact(fan_out) {
                 for (d, v) in db.iter_mut().zip(row) {

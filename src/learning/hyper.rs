@@ -51,6 +51,11 @@ pub struct LearnerConfig {
     pub target_entropy: Option<f64>,
     /// Skip the target networks when a whole batch is terminal (the target is then the reward).
     pub skip_terminal_targets: bool,
+    /// The actor loss reads the critic's encoder features of the batch as computed for the
+    /// critic loss (before that step) instead of encoding the batch again with the stepped
+    /// encoder. Saves one encoder pass per update (a third of PFR's cost); EPR has no encoder,
+    /// so there it changes nothing. false = Stable-Baselines3's order exactly.
+    pub reuse_critic_features: bool,
 }
 
 impl Default for LearnerConfig {
@@ -73,6 +78,7 @@ impl Default for LearnerConfig {
             init_ent_coef: 1.0,
             target_entropy: None,
             skip_terminal_targets: true,
+            reuse_critic_features: true,
         }
     }
 }

@@ -2,6 +2,7 @@
 //! Nothing here knows about MuJoCo; observations arrive as f32 rows.
 pub mod adam;
 pub mod agent;
+pub mod blas;
 pub mod buffer;
 pub mod conv;
 pub mod ddpg;

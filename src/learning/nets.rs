@@ -201,9 +201,8 @@ impl CriticNet {
     }
 
     /// The first head only (TD3's actor loss reads Q1).
-    pub fn q1(&self, p: &[Tensor], obs: &Tensor, act: &Tensor) -> Result<Tensor> {
-        let x = Tensor::cat(&[&self.features(p, obs)?, act], 1)?;
-        self.heads[0].forward(p, &x)
+    pub fn q1_from_features(&self, p: &[Tensor], features: &Tensor, act: &Tensor) -> Result<Tensor> {
+        self.heads[0].forward(p, &Tensor::cat(&[features, act], 1)?)
     }
 
     pub fn n_heads(&self) -> usize {

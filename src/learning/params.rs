@@ -62,9 +62,11 @@ impl ParamSet {
         self.vars.iter().map(|v| v.as_detached_tensor()).collect()
     }
 
-    /// Deep copies: safe to hand to another thread while the learner keeps updating.
+    /// Deep copies outside the autograd graph: safe to hand to another thread while the learner
+    /// keeps updating. (A copy of the var itself would be a graph node holding its source, and
+    /// Polyak updates built on such nodes would chain every past target together.)
     pub fn snapshot(&self) -> Result<Vec<Tensor>> {
-        Ok(self.vars.iter().map(|v| v.as_tensor().copy()).collect::<candle_core::Result<_>>()?)
+        Ok(self.vars.iter().map(|v| v.as_detached_tensor().copy()).collect::<candle_core::Result<_>>()?)
     }
 
     pub fn count(&self) -> usize {
@@ -114,7 +116,8 @@ pub fn take_named(
 /// Polyak averaging, target ← (1 − τ)·target + τ·online, as Stable-Baselines3's polyak_update.
 pub fn polyak(target: &mut [Tensor], online: &[Tensor], tau: f64) -> Result<()> {
     for (t, o) in target.iter_mut().zip(online) {
-        *t = ((&*t * (1.0 - tau))? + (o.detach() * tau)?)?;
+        *t = ((t.detach() * (1.0 - tau))? + (o.detach() * tau)?)?;
+        debug_assert!(!t.track_op());
     }
     Ok(())
 }

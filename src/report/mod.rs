@@ -1,3 +1,5 @@
 //! Pictures a person can check by looking.
+pub mod canvas;
+pub mod learning_curve;
 pub mod pfr_png;
 pub mod tensorboard;

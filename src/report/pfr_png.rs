@@ -3,7 +3,7 @@
 //! (forward) runs up, y (left) runs left.
 use crate::config::SceneConfig;
 use crate::task::scene::{BASKET_INNER_HALF, Scene};
-use anyhow::{Context, Result};
+use anyhow::Result;
 use std::path::Path;
 
 /// Pixels per metre of the placement region: the picture keeps the region's aspect ratio.
@@ -55,11 +55,5 @@ pub fn write_pfr_png(field: &[Vec<f64>], scene_cfg: &SceneConfig, scene: &Scene,
     for o in &scene.obstacles {
         rect(o.centre[0], o.centre[1], o.half_size[0], o.half_size[1], [0, 0, 90]);
     }
-    let file = std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
-    let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), w as u32, h as u32);
-    encoder.set_color(png::ColorType::Rgb);
-    encoder.set_depth(png::BitDepth::Eight);
-    let mut writer = encoder.write_header().context("writing PNG header")?;
-    writer.write_image_data(&img).context("writing PNG data")?;
-    Ok(())
+    super::canvas::write_rgb_png(&img, w, h, path)
 }
