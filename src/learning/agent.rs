@@ -78,6 +78,8 @@ pub struct Agent {
     /// Noise for the targets (next-state policy samples, target smoothing): its own stream, so
     /// the terminal shortcut, which skips the targets, leaves every other draw unchanged.
     pub target_rng: ChaCha8Rng,
+    /// Noise to use instead of drawing it (fidelity tests replay another implementation's draws).
+    pub noise_queue: std::collections::VecDeque<Tensor>,
     pub updates: u64,
 }
 
@@ -116,6 +118,7 @@ impl Agent {
             entropy,
             rng: ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_0f_401_5e),
             target_rng: ChaCha8Rng::seed_from_u64(seed ^ 0x7a_4e7),
+            noise_queue: Default::default(),
             updates: 0,
             hp,
             spec,
@@ -143,6 +146,9 @@ impl Agent {
     }
 
     pub fn noise(&mut self, rows: usize, std: f64) -> Result<Tensor> {
+        if let Some(t) = self.noise_queue.pop_front() {
+            return Ok((t * std)?);
+        }
         let n = self.spec.act_dim;
         Ok(Tensor::from_vec(normal_vec(&mut self.rng, rows * n, std), (rows, n), &Device::Cpu)?)
     }
