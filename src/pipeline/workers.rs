@@ -120,6 +120,13 @@ impl Trainer {
 
     fn finish_episode(&mut self, f: Finished, make_task: MakeTask, eval_threads: usize) -> Result<()> {
         self.ingest(&f.obs, &f.act, &f.result)?;
+        if self.env_steps == self.cfg.train.steps {
+            // The last episode: finish its updates first, so the final log row, evaluation and
+            // checkpoint see the same learner state as the one-thread loop would.
+            while self.updates_owed() {
+                self.update()?;
+            }
+        }
         self.after_step(make_task, eval_threads)
     }
 }

@@ -1,0 +1,157 @@
+//! `train`, `eval` and `plot` end to end on tiny runs: the files a run writes, resuming, refusing
+//! to overwrite, reproducibility of --sync, and one-line errors for bad input.
+use candle_core::Device;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn safethrow(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_safethrow")).args(args).output().expect("binary runs")
+}
+
+fn ok(args: &[&str]) -> String {
+    let out = safethrow(args);
+    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("safethrow-train-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[track_caller]
+fn assert_fails_naming(args: &[&str], needle: &str) {
+    let out = safethrow(args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{args:?} succeeded");
+    assert!(!stderr.contains("panicked"), "{args:?} panicked: {stderr}");
+    assert_eq!(stderr.trim().lines().count(), 1, "{args:?}: not one line: {stderr}");
+    assert!(stderr.contains(needle), "{args:?}: '{needle}' not in: {stderr}");
+}
+
+/// A tiny EPR run: 100 uniform warm-up throws, then 40 SAC updates on small networks.
+fn tiny_run(out: &Path, extra: &[&str]) -> String {
+    let cfg = out.with_extension("json");
+    std::fs::write(&cfg, r#"{"learner": {"hidden": [32, 32], "batch_size": 32}, "train": {"eval_episodes": 20, "eval_every": 0, "checkpoint_every": 70, "log_every": 50}}"#).unwrap();
+    let mut args = vec!["--config", cfg.to_str().unwrap(), "train", "--steps", "140", "--out", out.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    ok(&args)
+}
+
+fn rows(path: &Path) -> Vec<String> {
+    std::fs::read_to_string(path).unwrap().lines().skip(1).map(str::to_string).collect()
+}
+
+#[test]
+fn a_run_writes_its_files_resumes_and_refuses_to_be_overwritten() {
+    let out = dir("files");
+    let said = tiny_run(&out, &["--sync"]);
+    assert!(said.contains("evaluation success"), "{said}");
+    for f in ["config.json", "progress.csv", "eval.csv", "policy.safetensors", "checkpoint.safetensors"] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    let tb: Vec<_> = std::fs::read_dir(out.join("tb")).unwrap().collect();
+    assert_eq!(tb.len(), 1, "one TensorBoard event file");
+    let config: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("config.json")).unwrap()).unwrap();
+    assert_eq!(config["learner"]["batch_size"], 32, "the resolved config is written");
+    assert_eq!(config["learner"]["n_critics"], 2, "algorithm defaults are written out");
+    let progress = rows(&out.join("progress.csv"));
+    assert_eq!(progress.len(), 3, "rows at 50, 100 and the last step: {progress:?}");
+
+    let o = out.to_str().unwrap();
+    assert_fails_naming(&["train", "--steps", "140", "--out", o], "already holds a run");
+    assert_fails_naming(&["train", "--resume", o, "--steps", "100"], "already has 140 steps");
+    ok(&["train", "--resume", o, "--steps", "160", "--sync"]);
+    let progress = rows(&out.join("progress.csv"));
+    assert!(progress.last().unwrap().starts_with("160,"), "the curve continues: {progress:?}");
+    assert_eq!(rows(&out.join("eval.csv")).len(), 2);
+
+    // eval needs only config.json and policy.safetensors.
+    let json = ok(&["eval", "--run", o, "--objects", "milk,banana", "--obstacles", "0", "--episodes", "8", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let cells = v["cells"].as_array().unwrap();
+    assert_eq!(cells.len(), 2);
+    for key in ["object", "obstacles", "episodes", "success_rate", "ci95", "collision_rate", "mean_reward"] {
+        assert!(cells[0].get(key).is_some(), "cell lacks {key}");
+    }
+    assert!(out.join("eval_grid.csv").exists());
+    assert_fails_naming(&["eval", "--run", o, "--obstacles", "3", "--episodes", "4"], "trained with 0 obstacles");
+    ok(&["plot", "--run", o, "--out", out.join("curve.png").to_str().unwrap()]);
+    assert!(std::fs::metadata(out.join("curve.png")).unwrap().len() > 1000);
+
+    // A truncated checkpoint is refused with a sentence, never loaded half-way.
+    let ckpt = out.join("checkpoint.safetensors");
+    let bytes = std::fs::read(&ckpt).unwrap();
+    std::fs::write(&ckpt, &bytes[..bytes.len() / 2]).unwrap();
+    assert_fails_naming(&["train", "--resume", o, "--steps", "200"], "corrupt or truncated");
+    // --force replaces the run.
+    tiny_run(&out, &["--sync", "--force"]);
+    assert_eq!(rows(&out.join("eval.csv")).len(), 1);
+    std::fs::remove_dir_all(&out).ok();
+}
+
+fn policy_tensors(path: &Path) -> Vec<(String, Vec<f32>)> {
+    let map = candle_core::safetensors::load(path, &Device::Cpu).unwrap();
+    let mut v: Vec<_> = map
+        .into_iter()
+        .filter(|(k, _)| k.starts_with("actor."))
+        .map(|(k, t)| (k, t.flatten_all().unwrap().to_vec1::<f32>().unwrap()))
+        .collect();
+    v.sort_by(|a, b| a.0.cmp(&b.0));
+    v
+}
+
+#[test]
+fn sync_runs_with_one_seed_give_identical_weights() {
+    let (a, b) = (dir("sync-a"), dir("sync-b"));
+    tiny_run(&a, &["--sync", "--seed", "11"]);
+    tiny_run(&b, &["--sync", "--seed", "11"]);
+    let (pa, pb) = (policy_tensors(&a.join("policy.safetensors")), policy_tensors(&b.join("policy.safetensors")));
+    assert!(!pa.is_empty());
+    assert!(pa == pb, "two --sync runs with the same seed differ");
+    std::fs::remove_dir_all(&a).ok();
+    std::fs::remove_dir_all(&b).ok();
+}
+
+#[test]
+fn the_worker_pool_trains_too() {
+    let out = dir("workers");
+    let said = tiny_run(&out, &["--workers", "1"]);
+    assert!(said.contains("evaluation success"), "{said}");
+    let last = rows(&out.join("progress.csv")).pop().unwrap();
+    let cols: Vec<&str> = last.split(',').collect();
+    assert_eq!(cols[0], "140");
+    assert_eq!(cols[3], "40", "updates = steps − learning_starts at UTD 1: {last}");
+    std::fs::remove_dir_all(&out).ok();
+}
+
+#[test]
+fn bad_training_input_gets_one_line_errors() {
+    let out = dir("bad");
+    let o = out.to_str().unwrap();
+    assert_fails_naming(&["train", "--steps", "0", "--out", o], "--steps 0");
+    assert_fails_naming(&["train", "--obstacles", "mixed", "--out", o], "use --repr pfr");
+    assert_fails_naming(&["train", "--obstacles", "twelve", "--out", o], "'twelve'");
+    assert_fails_naming(&["train", "--workers", "8", "--steps", "10", "--out", o], "exceed this machine");
+    assert_fails_naming(&["train", "--resume", o], "holds no run");
+    let cfg = out.with_extension("json");
+    std::fs::write(&cfg, r#"{"learner": {"batchsize": 3}}"#).unwrap();
+    assert_fails_naming(&["--config", cfg.to_str().unwrap(), "train", "--out", o], "batchsize");
+    assert_fails_naming(&["eval", "--run", o], "holds no run");
+}
+
+#[test]
+fn a_policy_for_another_grid_is_refused() {
+    let out = dir("grid");
+    let cfg = out.with_extension("json");
+    std::fs::write(&cfg, r#"{"learner": {"hidden": [16], "batch_size": 8, "learning_starts": 20}, "train": {"eval_episodes": 4, "eval_every": 0}}"#).unwrap();
+    let o = out.to_str().unwrap();
+    ok(&["--config", cfg.to_str().unwrap(), "train", "--repr", "pfr", "--grid", "6", "--obstacles", "mixed", "--steps", "24", "--sync", "--out", o]);
+    let path = out.join("config.json");
+    let text = std::fs::read_to_string(&path).unwrap().replace("\"grid\": 6", "\"grid\": 8");
+    std::fs::write(&path, text).unwrap();
+    assert_fails_naming(&["eval", "--run", o, "--objects", "milk", "--obstacles", "1", "--episodes", "2"], "PFR grid 6×6");
+    assert_fails_naming(&["train", "--resume", o, "--steps", "30"], "does not match this run's networks");
+    std::fs::remove_dir_all(&out).ok();
+}
