@@ -17,16 +17,15 @@ pub fn out_side(side: usize) -> usize {
 /// im2col of a [B, H, W, C] image held in a slice: [B·Ho·Wo, 9·C].
 pub fn im2col(src: &[f32], b: usize, h: usize, w: usize, c: usize) -> Vec<f32> {
     let (ho, wo) = (out_side(h), out_side(w));
-    let row = K * K * c;
-    let mut out = vec![0.0f32; b * ho * wo * row];
+    // Filled by appending, in output order: no zero-initialisation pass over the (large) result.
+    let mut out = Vec::with_capacity(b * ho * wo * K * K * c);
     for n in 0..b {
         for y in 0..ho {
             for x in 0..wo {
-                let dst = &mut out[((n * ho + y) * wo + x) * row..][..row];
                 for ky in 0..K {
                     // The three pixels (y+ky, x..x+3) are adjacent in NHWC: one copy of 3·C values.
                     let s = ((n * h + y + ky) * w + x) * c;
-                    dst[ky * K * c..(ky + 1) * K * c].copy_from_slice(&src[s..s + K * c]);
+                    out.extend_from_slice(&src[s..s + K * c]);
                 }
             }
         }

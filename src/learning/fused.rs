@@ -41,8 +41,10 @@ impl CustomOp3 for LinearOp {
         for row in y.chunks_exact_mut(fan_out) {
             for (v, bias) in row.iter_mut().zip(b) {
                 *v += bias;
-                if self.relu && *v < 0.0 {
-                    *v = 0.0;
+            }
+            if self.relu {
+                for v in row.iter_mut() {
+                    *v = v.max(0.0);
                 }
             }
         }
@@ -56,10 +58,9 @@ impl CustomOp3 for LinearOp {
         if self.relu {
             // ReLU passes the gradient where its output was positive.
             with_data(res, |y| {
+                // A select, not a branch: this loop runs over every activation of every update.
                 for (gv, yv) in g.iter_mut().zip(y) {
-                    if *yv <= 0.0 {
-                        *gv = 0.0;
-                    }
+                    *gv = if *yv > 0.0 { *gv } else { 0.0 };
                 }
                 Ok(())
             })?;
