@@ -93,8 +93,8 @@ pub fn run(cfg: Config, what: What) -> Result<()> {
                 print_json(&r)
             } else {
                 say!(
-                    "{} {:?} batch {}: {:.1} updates/s ({:.2} ms/update) on {} threads; actor {} and critic {} parameters",
-                    r.algo, r.input, r.batch_size, r.updates_per_s, r.ms_per_update, r.threads, r.parameters_actor, r.parameters_critic
+                    "{} {:?} batch {}: {:.1} updates/s ({:.2} ms/update) on {} threads, {} products; actor {} and critic {} parameters",
+                    r.algo, r.input, r.batch_size, r.updates_per_s, r.ms_per_update, r.threads, r.blas, r.parameters_actor, r.parameters_critic
                 )
             }
         }

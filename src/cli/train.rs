@@ -135,12 +135,13 @@ pub fn run(cfg: Config, args: Args) -> Result<()> {
         if t.env_steps >= tc.steps {
             bail!("the run in {} already has {} steps; pass --steps N with N above that to continue", dir.display(), t.env_steps);
         }
+        // The run's config records the new total (and worker count).
+        write_run_config(&dir, &cfg)?;
         t
     } else {
         let mut resolved = cfg.clone();
         resolved.learner = cfg.learner.resolved(4);
-        std::fs::write(dir.join(RUN_CONFIG), serde_json::to_string_pretty(&resolved)?)
-            .with_context(|| format!("cannot write {}", dir.join(RUN_CONFIG).display()))?;
+        write_run_config(&dir, &resolved)?;
         Trainer::new(&resolved, input, 4, Some(&dir))?
     };
     let make_task = |cfg: &Config| {
@@ -175,6 +176,13 @@ pub fn run(cfg: Config, args: Args) -> Result<()> {
         trainer.wall_s(),
         dir.join(POLICY).display()
     )
+}
+
+fn write_run_config(dir: &Path, cfg: &Config) -> Result<()> {
+    let path = dir.join(RUN_CONFIG);
+    let tmp = path.with_extension("json.tmp");
+    std::fs::write(&tmp, serde_json::to_string_pretty(cfg)? + "\n").with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, &path).with_context(|| format!("cannot replace {}", path.display()))
 }
 
 pub fn read_run_config(dir: &Path) -> Result<Config> {

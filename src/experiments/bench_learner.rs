@@ -15,6 +15,9 @@ pub struct LearnerBench {
     pub input: InputSpec,
     pub batch_size: usize,
     pub threads: usize,
+    /// Where the dense layers' products ran: "mkl" (its sequential layer: one thread whatever
+    /// `threads` says) or "gemm" (candle's kernels, on `threads` threads).
+    pub blas: &'static str,
     pub parameters_actor: usize,
     pub parameters_critic: usize,
     pub updates: u64,
@@ -52,6 +55,7 @@ pub fn bench_learner(cfg: &Config, input: InputSpec, threads: usize, seconds: f6
         input,
         batch_size,
         threads,
+        blas: crate::learning::blas::backend(),
         parameters_actor: agent.actor_p.count(),
         parameters_critic: agent.critic_p.count(),
         updates,

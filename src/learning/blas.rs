@@ -1,6 +1,8 @@
 //! Matrix products for the fused dense layer: Intel MKL's cblas_sgemm when `scripts/setup_mkl.sh`
 //! has put MKL into `.mkl/lib` (loaded at run time with dlopen, so nothing links against it),
 //! otherwise the `gemm` kernels candle itself uses. `SAFETHROW_BLAS=gemm` forces the latter.
+//! MKL runs its sequential layer (one thread: the other core belongs to the simulation workers);
+//! gemm splits large products over the learner's threads.
 use std::ffi::{CString, c_char, c_int, c_void};
 use std::sync::OnceLock;
 
