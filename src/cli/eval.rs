@@ -5,7 +5,7 @@ use super::train::read_run_config;
 use crate::config::Config;
 use crate::experiments::parallel::default_workers;
 use crate::learning::agent::NetSpec;
-use crate::pipeline::evaluate::evaluate;
+use crate::pipeline::evaluate::{evaluate, evaluate_actor};
 use crate::pipeline::policy_file::load_policy;
 use crate::pipeline::settings::{Obstacles, Repr};
 use crate::pipeline::task::{Task, ThrowTask, input_spec};
@@ -34,6 +34,9 @@ pub struct Args {
     /// CSV output (default: RUN/eval_grid.csv).
     #[arg(long)]
     csv: Option<PathBuf>,
+    /// Throw the demonstration kernel (a = 0) at the same scenes instead of the policy.
+    #[arg(long)]
+    demo: bool,
     #[arg(long)]
     json: bool,
 }
@@ -88,9 +91,14 @@ pub fn run(_cfg: Config, args: Args) -> Result<()> {
             n_critics: cfg.learner.n_critics(),
         };
         let policy = load_policy(&args.run.join(POLICY), &expected)?;
+        let kernel = |_: &[f32]| Ok(vec![0.0f32; 4]);
         for &object in &objects {
             let make = || -> Result<Box<dyn Task + Send>> { Ok(Box::new(ThrowTask::new(&cfg, tc.repr, object, Obstacles::Fixed(k))?)) };
-            let e = evaluate(&policy, &make, args.episodes, seed, workers)?;
+            let e = if args.demo {
+                evaluate_actor(&kernel, &make, args.episodes, seed, workers)?
+            } else {
+                evaluate(&policy, &make, args.episodes, seed, workers)?
+            };
             cells.push(Cell {
                 object,
                 obstacles: k,
@@ -102,7 +110,8 @@ pub fn run(_cfg: Config, args: Args) -> Result<()> {
             });
         }
     }
-    let csv_path = args.csv.clone().unwrap_or_else(|| args.run.join("eval_grid.csv"));
+    let default_csv = if args.demo { "eval_grid_demo.csv" } else { "eval_grid.csv" };
+    let csv_path = args.csv.clone().unwrap_or_else(|| args.run.join(default_csv));
     let mut w = csv::Writer::from_path(&csv_path).with_context(|| format!("cannot write {}", csv_path.display()))?;
     w.write_record(["object", "obstacles", "episodes", "success_rate", "ci95_lo", "ci95_hi", "collision_rate", "mean_reward"])?;
     for c in &cells {
@@ -121,7 +130,8 @@ pub fn run(_cfg: Config, args: Args) -> Result<()> {
     if args.json {
         return print_json(&Report { run: args.run.clone(), seed, cells });
     }
-    say!("{} on {} held-out scenes per cell from seed {seed}:", args.run.display(), args.episodes)?;
+    let who = if args.demo { "the demonstration kernel (a = 0)".to_string() } else { args.run.display().to_string() };
+    say!("{who} on {} held-out scenes per cell from seed {seed}:", args.episodes)?;
     say!("{:<9} {:>4} {:>8} {:>15} {:>9} {:>8}", "object", "obst", "success", "95% CI", "collision", "reward")?;
     for c in &cells {
         say!(

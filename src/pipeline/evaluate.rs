@@ -27,12 +27,23 @@ pub fn evaluate<T: Task>(
     seed: u64,
     threads: usize,
 ) -> Result<EvalSummary> {
+    // Deterministic acting draws no noise; the RNG only satisfies the signature.
+    let act = |obs: &[f32]| policy.act(obs, 1, Explore::Deterministic, &mut rand_chacha::ChaCha8Rng::seed_from_u64(0));
+    evaluate_actor(&act, make_task, episodes, seed, threads)
+}
+
+/// The same protocol for any deterministic actor (the demonstration kernel is `|_| a = 0`).
+pub fn evaluate_actor<T: Task>(
+    act: &(dyn Fn(&[f32]) -> Result<Vec<f32>> + Sync),
+    make_task: impl Fn() -> Result<T> + Sync,
+    episodes: usize,
+    seed: u64,
+    threads: usize,
+) -> Result<EvalSummary> {
     let next = AtomicUsize::new(0);
     let per_thread = on_workers(threads.clamp(1, episodes.max(1)), |_| {
         let mut task = make_task()?;
         let mut obs = Vec::new();
-        // Deterministic acting draws no noise; the RNG is only there to satisfy the signature.
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
         let mut out = Vec::new();
         loop {
             let j = next.fetch_add(1, Ordering::Relaxed);
@@ -40,8 +51,7 @@ pub fn evaluate<T: Task>(
                 return Ok(out);
             }
             task.reset(seed + j as u64, &mut obs)?;
-            let action = policy.act(&obs, 1, Explore::Deterministic, &mut rng)?;
-            out.push(task.step(&action)?);
+            out.push(task.step(&act(&obs)?)?);
         }
     })?;
     let results: Vec<_> = per_thread.into_iter().flatten().collect();
