@@ -76,6 +76,9 @@ fn a_run_writes_its_files_resumes_and_refuses_to_be_overwritten() {
         assert!(cells[0].get(key).is_some(), "cell lacks {key}");
     }
     assert!(out.join("eval_grid.csv").exists());
+    let demo: serde_json::Value = serde_json::from_str(&ok(&["eval", "--run", o, "--objects", "milk", "--obstacles", "0", "--episodes", "8", "--demo", "--json"])).unwrap();
+    assert_eq!(demo["cells"][0]["episodes"], 8);
+    assert!(out.join("eval_grid_demo.csv").exists());
     assert_fails_naming(&["eval", "--run", o, "--obstacles", "3", "--episodes", "4"], "trained with 0 obstacles");
     ok(&["plot", "--run", o, "--out", out.join("curve.png").to_str().unwrap()]);
     assert!(std::fs::metadata(out.join("curve.png")).unwrap().len() > 1000);
@@ -154,4 +157,17 @@ fn a_policy_for_another_grid_is_refused() {
     assert_fails_naming(&["eval", "--run", o, "--objects", "milk", "--obstacles", "1", "--episodes", "2"], "PFR grid 6×6");
     assert_fails_naming(&["train", "--resume", o, "--steps", "30"], "does not match this run's networks");
     std::fs::remove_dir_all(&out).ok();
+}
+
+#[test]
+fn bench_learner_reports_updates_per_second() {
+    for repr in ["epr", "pfr"] {
+        let json = ok(&["bench", "learner", "--algo", "td3", "--repr", repr, "--grid", "10", "--seconds", "0.3", "--threads", "1", "--json"]);
+        let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+        assert!(v["updates_per_s"].as_f64().unwrap() > 0.0, "{json}");
+        assert_eq!(v["threads"], 1);
+        assert!(v["blas"] == "mkl" || v["blas"] == "gemm");
+        assert_eq!(v["batch_size"], 100);
+    }
+    assert_fails_naming(&["bench", "learner", "--seconds", "0"], "--seconds");
 }
