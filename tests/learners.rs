@@ -182,3 +182,52 @@ fn targets_and_snapshots_hold_no_graph() {
         assert!(a.policy().unwrap().params.iter().all(|t| !t.track_op()), "{algo:?} snapshot");
     }
 }
+
+#[test]
+fn target_smoothing_noise_is_clipped() {
+    let hp = LearnerConfig { algo: Algo::Td3, hidden: vec![8], ..Default::default() };
+    let mut a = Agent::new(&hp, InputSpec::Flat { dim: OBS }, ACT, 5).unwrap();
+    let noise = safethrow::learning::td3::smoothing_noise(&mut a, 5000, 0.2, 0.5).unwrap();
+    let v = noise.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+    assert!(v.iter().all(|x| x.abs() <= 0.5), "noise beyond the clip");
+    // N(0, 0.2²) exceeds 0.5 in 1.2 % of draws: the clip must actually bite, and only there.
+    let clipped = v.iter().filter(|x| x.abs() == 0.5).count();
+    assert!((40..250).contains(&clipped), "{clipped} of {} draws at the clip", v.len());
+}
+
+#[test]
+fn the_untrained_actor_starts_near_the_demonstration() {
+    // a = 0 is the demonstration kernel; PyTorch-style initialisation keeps the first actions near it.
+    let mut task = QuadraticBandit::new(13, 4);
+    for algo in [Algo::Sac, Algo::Td3] {
+        let hp = LearnerConfig { algo, ..Default::default() };
+        let a = Agent::new(&hp, InputSpec::Flat { dim: 13 }, 4, 0).unwrap();
+        let policy = a.policy().unwrap();
+        let mut obs = Vec::new();
+        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
+        for s in 0..20 {
+            task.reset(s, &mut obs).unwrap();
+            let act = policy.act(&obs, 1, safethrow::learning::policy::Explore::Deterministic, &mut rng).unwrap();
+            assert!(act.iter().all(|x| x.abs() < 0.25), "{algo:?}: initial action {act:?}");
+        }
+    }
+}
+
+#[test]
+fn the_cnn_encoder_runs_for_the_papers_grid_sizes() {
+    for side in [10, 15, 20, 30] {
+        let input = InputSpec::Grid { side, extra: 7 };
+        let hp = LearnerConfig { algo: Algo::Sac, batch_size: Some(4), ..Default::default() };
+        let mut a = Agent::new(&hp, input, 4, 1).unwrap();
+        let mut b = ReplayBuffer::new(8, input.dim(), 4).unwrap();
+        for i in 0..8 {
+            let o: Vec<f32> = (0..input.dim()).map(|k| ((k * 7 + i) % 13) as f32 / 13.0 - 0.5).collect();
+            b.push(&Transition { obs: &o, act: &[0.1, -0.2, 0.0, 0.3], reward: 0.5, next_obs: &o, done: true }).unwrap();
+        }
+        let s = a.update(&b.gather(&[0, 1, 2, 3]).unwrap()).unwrap();
+        assert!(s.critic_loss.is_finite() && s.actor_loss.unwrap().is_finite(), "grid {side}");
+        // conv 3×3 twice: (M − 4)² · 32 features into the 256-unit layer.
+        let dense = a.critic_p.names.iter().position(|n| n == "critic.encoder.dense.weight").unwrap();
+        assert_eq!(a.critic_p.vars[dense].dims(), &[(side - 4) * (side - 4) * 32, 256]);
+    }
+}

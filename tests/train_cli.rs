@@ -171,3 +171,39 @@ fn bench_learner_reports_updates_per_second() {
     }
     assert_fails_naming(&["bench", "learner", "--seconds", "0"], "--seconds");
 }
+
+#[test]
+fn ctrl_c_writes_a_checkpoint_and_the_run_resumes() {
+    let out = dir("sigint");
+    let cfg = out.with_extension("json");
+    std::fs::write(&cfg, r#"{"learner": {"hidden": [16], "batch_size": 16}, "train": {"eval_episodes": 4, "eval_every": 0, "log_every": 50, "checkpoint_every": 100000}}"#).unwrap();
+    let child = Command::new(env!("CARGO_BIN_EXE_safethrow"))
+        .args(["--config", cfg.to_str().unwrap(), "train", "--steps", "100000", "--sync", "--out", out.to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait for the first progress row, then interrupt as a terminal's Ctrl-C would.
+    let progress = out.join("progress.csv");
+    let start = std::time::Instant::now();
+    while rows_or_empty(&progress).is_empty() {
+        assert!(start.elapsed().as_secs() < 120, "no progress row appeared");
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    assert!(Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap().success());
+    let done = child.wait_with_output().unwrap();
+    let said = String::from_utf8_lossy(&done.stdout);
+    assert!(done.status.success(), "exit after Ctrl-C: {}", String::from_utf8_lossy(&done.stderr));
+    assert!(said.contains("interrupted at step"), "{said}");
+    let step: u64 = said.split("interrupted at step ").nth(1).unwrap().split(':').next().unwrap().parse().unwrap();
+    assert!(out.join("checkpoint.safetensors").exists() && out.join("policy.safetensors").exists());
+    // The checkpoint holds every step taken: the resumed run starts exactly there.
+    let target = (step + 20).to_string();
+    ok(&["train", "--resume", out.to_str().unwrap(), "--steps", &target, "--sync"]);
+    assert!(rows(&progress).last().unwrap().starts_with(&format!("{target},")));
+    std::fs::remove_dir_all(&out).ok();
+}
+
+fn rows_or_empty(path: &Path) -> Vec<String> {
+    if path.exists() { rows(path) } else { Vec::new() }
+}
