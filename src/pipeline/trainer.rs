@@ -10,7 +10,7 @@ use crate::config::Config;
 use crate::learning::agent::{Agent, UpdateStats};
 use crate::learning::buffer::{ReplayBuffer, Transition};
 use crate::learning::nets::InputSpec;
-use crate::learning::policy::{Explore, Policy};
+use crate::learning::policy::Policy;
 use anyhow::{Context, Result};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -174,7 +174,7 @@ impl Trainer {
     /// Log rows, evaluations and checkpoints due at the current step.
     pub fn after_step(&mut self, make_task: MakeTask, eval_threads: usize) -> Result<()> {
         let tc = self.cfg.train.clone();
-        let (step, last) = (self.env_steps, step_is_last(self.env_steps, tc.steps));
+        let (step, last) = (self.env_steps, self.env_steps == tc.steps);
         if step % tc.log_every == 0 || last {
             self.log_progress()?;
         }
@@ -277,11 +277,4 @@ impl Trainer {
         Ok(())
     }
 
-    pub fn explore(&self) -> Explore {
-        self.agent.explore()
-    }
-}
-
-fn step_is_last(step: u64, steps: u64) -> bool {
-    step == steps
 }

@@ -41,7 +41,7 @@ impl Trainer {
             allowed: AtomicU64::new(self.allowed_episodes()),
             stop: AtomicBool::new(false),
         };
-        let explore = self.explore();
+        let explore = self.agent.explore();
         let (tx, rx) = channel::bounded::<Finished>(4 * workers.max(1));
         let publish_every = self.cfg.train.publish_every;
         let act_dim = self.agent.spec.act_dim;
