@@ -31,16 +31,18 @@ impl Adam {
         let bc2 = 1.0 - BETA2.powi(self.step as i32);
         let step_size = (self.lr / bc1) as f32;
         let bc2_sqrt = bc2.sqrt() as f32;
+        let (b1, b2, eps) = (BETA1 as f32, BETA2 as f32, EPS as f32);
         for (i, var) in params.vars.iter().enumerate() {
             let Some(g) = grads.get(var.as_tensor()) else { continue };
             let g = g.flatten_all()?.to_vec1::<f32>()?;
             let mut theta = var.as_tensor().flatten_all()?.to_vec1::<f32>()?;
-            let (m, v) = (&mut self.m[i], &mut self.v[i]);
-            for k in 0..theta.len() {
-                m[k] = BETA1 as f32 * m[k] + (1.0 - BETA1 as f32) * g[k];
-                v[k] = BETA2 as f32 * v[k] + (1.0 - BETA2 as f32) * g[k] * g[k];
-                let denom = v[k].sqrt() / bc2_sqrt + EPS as f32;
-                theta[k] -= step_size * m[k] / denom;
+            anyhow::ensure!(g.len() == theta.len() && theta.len() == self.m[i].len(), "gradient and parameter sizes differ");
+            // Zipped iterators carry no bounds checks, so this loop vectorises (it runs over
+            // every parameter on every update: 2.4 M of them for the PFR networks).
+            for (((t, m), v), &g) in theta.iter_mut().zip(self.m[i].iter_mut()).zip(self.v[i].iter_mut()).zip(&g) {
+                *m = b1 * *m + (1.0 - b1) * g;
+                *v = b2 * *v + (1.0 - b2) * g * g;
+                *t -= step_size * *m / (v.sqrt() / bc2_sqrt + eps);
             }
             var.set(&Tensor::from_vec(theta, var.shape(), &Device::Cpu)?)?;
         }
