@@ -29,6 +29,7 @@ pub struct LearnerBench {
 /// Runs updates for `seconds` after a short warm-up, on a buffer of random transitions.
 pub fn bench_learner(cfg: &Config, input: InputSpec, threads: usize, seconds: f64) -> Result<LearnerBench> {
     let act_dim = 4;
+    crate::learning::denormals::flush_denormals_on_this_thread();
     let mut agent = Agent::new(&cfg.learner, input, act_dim, 0)?;
     let n = 4096;
     let mut buffer = ReplayBuffer::new(n, input.dim(), act_dim)?;

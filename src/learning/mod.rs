@@ -6,6 +6,7 @@ pub mod blas;
 pub mod buffer;
 pub mod conv;
 pub mod ddpg;
+pub mod denormals;
 pub mod fused;
 pub mod hyper;
 pub mod nets;

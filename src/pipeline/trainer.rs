@@ -250,6 +250,7 @@ impl Trainer {
 
     /// The one-thread loop: act with the current actor, step, store, update, in order.
     pub fn run_sync(&mut self, make_task: MakeTask, stop: &AtomicBool) -> Result<()> {
+        crate::learning::denormals::flush_denormals_on_this_thread();
         let mut task = make_task()?;
         let mut obs = Vec::new();
         let act_dim = self.agent.spec.act_dim;

@@ -33,6 +33,7 @@ struct Shared {
 
 impl Trainer {
     pub fn run_workers(&mut self, make_task: MakeTask, workers: usize, interrupt: &AtomicBool) -> Result<()> {
+        crate::learning::denormals::flush_denormals_on_this_thread();
         let total = self.cfg.train.steps;
         let shared = Shared {
             policy: Mutex::new(Arc::new(self.agent.policy()?)),
