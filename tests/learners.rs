@@ -16,8 +16,10 @@ fn bandit() -> anyhow::Result<Box<dyn Task + Send>> {
 }
 
 fn bandit_config(algo: Algo, steps: u64) -> Config {
-    let mut cfg = Config::default();
-    cfg.learner = LearnerConfig { algo, hidden: vec![64, 64], learning_rate: 1e-3, batch_size: Some(64), ..Default::default() };
+    let mut cfg = Config {
+        learner: LearnerConfig { algo, hidden: vec![64, 64], learning_rate: 1e-3, batch_size: Some(64), ..Default::default() },
+        ..Default::default()
+    };
     cfg.train.steps = steps;
     cfg.train.eval_every = 0;
     cfg.train.eval_episodes = 300;

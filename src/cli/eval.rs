@@ -95,9 +95,9 @@ pub fn run(_cfg: Config, args: Args) -> Result<()> {
         for &object in &objects {
             let make = || -> Result<Box<dyn Task + Send>> { Ok(Box::new(ThrowTask::new(&cfg, tc.repr, object, Obstacles::Fixed(k))?)) };
             let e = if args.demo {
-                evaluate_actor(&kernel, &make, args.episodes, seed, workers)?
+                evaluate_actor(&kernel, make, args.episodes, seed, workers)?
             } else {
-                evaluate(&policy, &make, args.episodes, seed, workers)?
+                evaluate(&policy, make, args.episodes, seed, workers)?
             };
             cells.push(Cell {
                 object,

@@ -116,7 +116,7 @@ impl Agent {
             critic,
             critic_p,
             entropy,
-            rng: ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_0f_401_5e),
+            rng: ChaCha8Rng::seed_from_u64(seed ^ 0x5ee_d0f4_015e),
             target_rng: ChaCha8Rng::seed_from_u64(seed ^ 0x7a_4e7),
             noise_queue: Default::default(),
             updates: 0,

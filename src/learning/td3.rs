@@ -31,7 +31,7 @@ pub fn update(agent: &mut Agent, batch: &Batch) -> Result<UpdateStats> {
     agent.critic_opt.step(&agent.critic_p, &critic_loss.backward()?)?;
 
     let mut actor_loss = None;
-    if agent.updates % agent.hp.policy_delay() == 0 {
+    if agent.updates.is_multiple_of(agent.hp.policy_delay()) {
         let (a_pi, _) = agent.actor.forward(&agent.actor_p.live(), &batch.obs)?;
         let critic_view = agent.critic_p.detached();
         let features = if agent.hp.reuse_critic_features { features.detach() } else { agent.critic.features(&critic_view, &batch.obs)? };

@@ -76,7 +76,7 @@ impl Trainer {
                     if self.updates_owed() {
                         self.update()?;
                         shared.allowed.store(self.allowed_episodes(), Ordering::Release);
-                        if self.agent.updates % publish_every == 0 {
+                        if self.agent.updates.is_multiple_of(publish_every) {
                             *shared.policy.lock().map_err(|_| anyhow!("policy lock poisoned"))? = Arc::new(self.agent.policy()?);
                             shared.version.store(self.agent.updates, Ordering::Release);
                         }
