@@ -22,16 +22,27 @@ pub fn map_with_envs<T: Send>(
     n: usize,
     job: impl Fn(&mut ThrowEnv, usize) -> Result<T> + Sync,
 ) -> Result<Vec<T>> {
+    map_with_state(workers, n, || ThrowEnv::new(cfg), job)
+}
+
+/// Calls `job(state, i)` for i in 0..n on `workers` threads, each with its own state from
+/// `make`; results come back in order of i, so they do not depend on the thread count.
+pub fn map_with_state<S, T: Send>(
+    workers: usize,
+    n: usize,
+    make: impl Fn() -> Result<S> + Sync,
+    job: impl Fn(&mut S, usize) -> Result<T> + Sync,
+) -> Result<Vec<T>> {
     let next = AtomicUsize::new(0);
     let per_worker = on_workers(workers.clamp(1, n.max(1)), |_| {
-        let mut env = ThrowEnv::new(cfg)?;
+        let mut state = make()?;
         let mut out = Vec::new();
         loop {
             let i = next.fetch_add(1, Ordering::Relaxed);
             if i >= n {
                 return Ok(out);
             }
-            out.push((i, job(&mut env, i)?));
+            out.push((i, job(&mut state, i)?));
         }
     })?;
     let mut all: Vec<(usize, T)> = per_worker.into_iter().flatten().collect();

@@ -1,13 +1,12 @@
 //! Deterministic evaluation of a policy on held-out scenes: episode j throws at the scene drawn
 //! from `seed + j`, across threads each owning a task; results do not depend on the thread count.
 use super::task::Task;
-use crate::experiments::parallel::on_workers;
+use crate::experiments::parallel::map_with_state;
 use crate::experiments::stats::wilson95;
 use crate::learning::policy::{Explore, Policy};
 use anyhow::Result;
 use rand::SeedableRng;
 use serde::Serialize;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct EvalSummary {
@@ -40,21 +39,10 @@ pub fn evaluate_actor<T: Task>(
     seed: u64,
     threads: usize,
 ) -> Result<EvalSummary> {
-    let next = AtomicUsize::new(0);
-    let per_thread = on_workers(threads.clamp(1, episodes.max(1)), |_| {
-        let mut task = make_task()?;
-        let mut obs = Vec::new();
-        let mut out = Vec::new();
-        loop {
-            let j = next.fetch_add(1, Ordering::Relaxed);
-            if j >= episodes {
-                return Ok(out);
-            }
-            task.reset(seed + j as u64, &mut obs)?;
-            out.push(task.step(&act(&obs)?)?);
-        }
+    let results = map_with_state(threads, episodes, || Ok((make_task()?, Vec::new())), |(task, obs), j| {
+        task.reset(seed + j as u64, obs)?;
+        task.step(&act(obs)?)
     })?;
-    let results: Vec<_> = per_thread.into_iter().flatten().collect();
     let n = results.len();
     let successes = results.iter().filter(|r| r.valid && r.success).count();
     Ok(EvalSummary {
