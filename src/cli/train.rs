@@ -2,6 +2,7 @@
 use super::say;
 use crate::config::Config;
 use crate::learning::hyper::Algo;
+use crate::pipeline::atomic_file::replace_atomically;
 use crate::pipeline::run_log::{EVAL, PROGRESS};
 use crate::pipeline::settings::{Obstacles, Repr};
 use crate::pipeline::task::{Task, ThrowTask, input_spec};
@@ -179,10 +180,8 @@ pub fn run(cfg: Config, args: Args) -> Result<()> {
 }
 
 fn write_run_config(dir: &Path, cfg: &Config) -> Result<()> {
-    let path = dir.join(RUN_CONFIG);
-    let tmp = path.with_extension("json.tmp");
-    std::fs::write(&tmp, serde_json::to_string_pretty(cfg)? + "\n").with_context(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, &path).with_context(|| format!("cannot replace {}", path.display()))
+    let text = serde_json::to_string_pretty(cfg)? + "\n";
+    replace_atomically(&dir.join(RUN_CONFIG), |tmp| Ok(std::fs::write(tmp, &text)?))
 }
 
 pub fn read_run_config(dir: &Path) -> Result<Config> {

@@ -1,5 +1,6 @@
 //! policy.safetensors: the actor's weights plus the network spec they belong to, so loading into
 //! a different representation, grid or algorithm fails with a sentence instead of a shape dump.
+use super::atomic_file::replace_atomically;
 use crate::learning::agent::{Agent, NetSpec};
 use crate::learning::nets::ActorNet;
 use crate::learning::params::{ParamBuilder, take_named};
@@ -14,9 +15,7 @@ const SPEC_KEY: &str = "policy.spec";
 
 /// Writes `tensors` to `path` through a temporary file, so the file is whole or absent.
 pub fn save_atomic(tensors: &HashMap<String, Tensor>, path: &Path) -> Result<()> {
-    let tmp = path.with_extension("safetensors.tmp");
-    candle_core::safetensors::save(tensors, &tmp).with_context(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("cannot move {} into place", path.display()))
+    replace_atomically(path, |tmp| Ok(candle_core::safetensors::save(tensors, tmp)?))
 }
 
 pub fn load_tensors(path: &Path, what: &str) -> Result<HashMap<String, Tensor>> {

@@ -1,6 +1,7 @@
 //! What a training run writes as it goes: progress.csv, eval.csv and TensorBoard events in tb/.
 //! On resume, rows past the checkpoint are dropped first, so the curve continues where the
 //! checkpointed run stood.
+use super::atomic_file::replace_atomically;
 use super::evaluate::EvalSummary;
 use crate::report::tensorboard::EventWriter;
 use anyhow::{Context, Result};
@@ -103,15 +104,13 @@ pub fn read_csv<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<Vec<T>> {
 /// Keeps the rows up to `keep_until` (rewritten through a temporary file), then appends.
 fn append_csv<T: Serialize + for<'de> Deserialize<'de>>(path: &PathBuf, keep_until: u64, step: impl Fn(&T) -> u64) -> Result<csv::Writer<File>> {
     let kept: Vec<T> = if path.exists() { read_csv::<T>(path)?.into_iter().filter(|r| step(r) <= keep_until).collect() } else { Vec::new() };
-    let tmp = path.with_extension("csv.tmp");
-    {
-        let mut w = csv::Writer::from_path(&tmp).with_context(|| format!("cannot write {}", tmp.display()))?;
+    replace_atomically(path, |tmp| {
+        let mut w = csv::Writer::from_path(tmp)?;
         for r in &kept {
             w.serialize(r)?;
         }
-        w.flush()?;
-    }
-    std::fs::rename(&tmp, path).with_context(|| format!("cannot replace {}", path.display()))?;
+        Ok(w.flush()?)
+    })?;
     let file = OpenOptions::new().append(true).open(path)?;
     // The header goes with the first row written to an empty file.
     Ok(csv::WriterBuilder::new().has_headers(kept.is_empty()).from_writer(file))
