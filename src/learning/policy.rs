@@ -43,3 +43,8 @@ impl Policy {
         Ok(action.flatten_all()?.to_vec1::<f32>()?)
     }
 }
+
+/// A warm-up action: uniform over the whole box [-1, 1]^A (SB3's `learning_starts` phase).
+pub fn uniform_action(act_dim: usize, rng: &mut impl Rng) -> Vec<f32> {
+    (0..act_dim).map(|_| rng.gen_range(-1.0f32..1.0)).collect()
+}

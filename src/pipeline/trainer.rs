@@ -10,9 +10,9 @@ use crate::config::Config;
 use crate::learning::agent::{Agent, UpdateStats};
 use crate::learning::buffer::{ReplayBuffer, Transition};
 use crate::learning::nets::InputSpec;
-use crate::learning::policy::Policy;
+use crate::learning::policy::{Policy, uniform_action};
 use anyhow::{Context, Result};
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
@@ -73,7 +73,6 @@ pub struct Trainer {
     dir: Option<PathBuf>,
     log: Option<RunLog>,
     pub last_eval: Option<EvalSummary>,
-    quiet: bool,
 }
 
 impl Trainer {
@@ -99,7 +98,6 @@ impl Trainer {
             dir: dir.map(Path::to_path_buf),
             log,
             last_eval: None,
-            quiet: dir.is_none(),
         })
     }
 
@@ -119,7 +117,6 @@ impl Trainer {
         t.last_log = (s.wall_s, s.env_steps, t.agent.updates);
         t.log = Some(RunLog::open(dir, s.env_steps)?);
         t.dir = Some(dir.to_path_buf());
-        t.quiet = false;
         Ok(t)
     }
 
@@ -171,17 +168,40 @@ impl Trainer {
         Ok(())
     }
 
+    /// One finished episode, in the same order in both loops: store it, make the updates it is
+    /// owed (`after_update` runs after each: the worker pool republishes there), then the log
+    /// rows, evaluations and checkpoints due at this step.
+    pub fn finish_episode(
+        &mut self,
+        obs: &[f32],
+        act: &[f32],
+        r: &StepResult,
+        make_task: MakeTask,
+        eval_threads: usize,
+        mut after_update: impl FnMut(&Self) -> Result<()>,
+    ) -> Result<()> {
+        self.ingest(obs, act, r)?;
+        while self.updates_owed() {
+            self.update()?;
+            after_update(self)?;
+        }
+        self.after_step(make_task, eval_threads)
+    }
+
     /// Log rows, evaluations and checkpoints due at the current step.
     pub fn after_step(&mut self, make_task: MakeTask, eval_threads: usize) -> Result<()> {
-        let tc = self.cfg.train.clone();
-        let (step, last) = (self.env_steps, self.env_steps == tc.steps);
-        if step % tc.log_every == 0 || last {
+        let tc = &self.cfg.train;
+        let step = self.env_steps;
+        let last = step == tc.steps;
+        let (log, eval) = (step.is_multiple_of(tc.log_every), tc.eval_every > 0 && step.is_multiple_of(tc.eval_every));
+        let checkpoint = step.is_multiple_of(tc.checkpoint_every);
+        if log || last {
             self.log_progress()?;
         }
-        if (tc.eval_every > 0 && step % tc.eval_every == 0) || last {
+        if eval || last {
             self.evaluate_now(make_task, eval_threads)?;
         }
-        if step % tc.checkpoint_every == 0 || last {
+        if checkpoint || last {
             self.checkpoint()?;
         }
         Ok(())
@@ -212,7 +232,8 @@ impl Trainer {
         if let Some(log) = self.log.as_mut() {
             log.progress(&row)?;
         }
-        if !self.quiet {
+        // A run with a folder is a user's run: it shows progress. Tests and benches pass none.
+        if self.dir.is_some() {
             super::progress_bar::show(&row, self.cfg.train.steps, self.last_eval.as_ref());
         }
         Ok(())
@@ -262,18 +283,14 @@ impl Trainer {
             let episode = self.env_steps;
             task.reset(train_scene_seed(self.cfg.train.seed, episode), &mut obs)?;
             let action = if self.warming_up(episode) {
-                (0..act_dim).map(|_| self.act_rng.gen_range(-1.0f32..1.0)).collect()
+                uniform_action(act_dim, &mut self.act_rng)
             } else {
                 // The live actor's own storage: no copy is needed when nothing runs alongside.
                 let live = Policy { actor: self.agent.actor.clone(), params: self.agent.actor_p.detached(), version: self.agent.updates };
                 live.act(&obs, 1, explore, &mut self.act_rng)?
             };
             let r = task.step(&action)?;
-            self.ingest(&obs, &action, &r)?;
-            while self.updates_owed() {
-                self.update()?;
-            }
-            self.after_step(make_task, 1)?;
+            self.finish_episode(&obs, &action, &r, make_task, 1, |_| Ok(()))?;
         }
         Ok(())
     }

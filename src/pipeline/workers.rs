@@ -1,19 +1,32 @@
 //! The worker pool: W threads, each owning a task (its own MjData), act with the newest actor
 //! snapshot the learner published and send finished episodes through a crossbeam channel; the
 //! learner (this thread) stores them, updates, and publishes a snapshot every `publish_every`
-//! updates. The update-to-data ratio holds because each side waits for the other: the learner
-//! blocks when it owes no update, and a worker may not start an episode more than `max_lead`
-//! ahead of what the learner's update count allows.
+//! updates, in the one-thread loop's order (`Trainer::finish_episode`). The update-to-data ratio
+//! holds because each side waits for the other: the learner blocks when it owes no update, and a
+//! worker may not start an episode more than `max_lead` ahead of what the learner's update count
+//! allows.
 use super::task::StepResult;
 use super::trainer::{MakeTask, Trainer, train_scene_seed, splitmix64};
-use crate::learning::policy::{Explore, Policy};
+use crate::learning::policy::{Explore, Policy, uniform_action};
 use anyhow::{Result, anyhow};
 use crossbeam::channel::{self, RecvTimeoutError};
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
+
+/// What every worker needs to know of the run, fixed for its whole length.
+#[derive(Clone, Copy)]
+struct Plan {
+    explore: Explore,
+    act_dim: usize,
+    total: u64,
+    learning_starts: u64,
+    seed: u64,
+    /// The step the run (re)started at: workers' noise streams differ per start.
+    start: u64,
+}
 
 struct Finished {
     obs: Vec<f32>,
@@ -42,12 +55,16 @@ impl Trainer {
             allowed: AtomicU64::new(self.allowed_episodes()),
             stop: AtomicBool::new(false),
         };
-        let explore = self.agent.explore();
+        let plan = Plan {
+            explore: self.agent.explore(),
+            act_dim: self.agent.spec.act_dim,
+            total,
+            learning_starts: self.cfg.learner.learning_starts as u64,
+            seed: self.cfg.train.seed,
+            start: self.env_steps,
+        };
         let (tx, rx) = channel::bounded::<Finished>(4 * workers.max(1));
         let publish_every = self.cfg.train.publish_every;
-        let act_dim = self.agent.spec.act_dim;
-        let (seed, start) = (self.cfg.train.seed, self.env_steps);
-        let learning_starts = self.cfg.learner.learning_starts as u64;
 
         std::thread::scope(|s| -> Result<()> {
             let handles: Vec<_> = (0..workers)
@@ -55,7 +72,7 @@ impl Trainer {
                     let tx = tx.clone();
                     let shared = &shared;
                     s.spawn(move || -> Result<()> {
-                        let r = worker(w, shared, tx, make_task, explore, act_dim, total, learning_starts, seed, start);
+                        let r = worker(w, shared, tx, make_task, plan);
                         if r.is_err() {
                             shared.stop.store(true, Ordering::Relaxed);
                         }
@@ -66,36 +83,27 @@ impl Trainer {
             drop(tx);
 
             let learner = (|| -> Result<()> {
-                loop {
+                let republish = |t: &Trainer| -> Result<()> {
+                    shared.allowed.store(t.allowed_episodes(), Ordering::Release);
+                    if t.agent.updates.is_multiple_of(publish_every) {
+                        *shared.policy.lock().map_err(|_| anyhow!("policy lock poisoned"))? = Arc::new(t.agent.policy()?);
+                        shared.version.store(t.agent.updates, Ordering::Release);
+                    }
+                    Ok(())
+                };
+                while self.env_steps < total {
                     if interrupt.load(Ordering::Relaxed) || shared.stop.load(Ordering::Relaxed) {
                         return Ok(());
                     }
-                    if self.env_steps >= total && !self.updates_owed() {
-                        return Ok(());
-                    }
-                    if self.updates_owed() {
-                        self.update()?;
-                        shared.allowed.store(self.allowed_episodes(), Ordering::Release);
-                        if self.agent.updates.is_multiple_of(publish_every) {
-                            *shared.policy.lock().map_err(|_| anyhow!("policy lock poisoned"))? = Arc::new(self.agent.policy()?);
-                            shared.version.store(self.agent.updates, Ordering::Release);
-                        }
-                        // Take whatever arrived meanwhile without waiting.
-                        while let Ok(f) = rx.try_recv() {
-                            self.finish_episode(f, make_task, workers)?;
-                        }
-                        continue;
-                    }
                     match rx.recv_timeout(Duration::from_millis(50)) {
-                        Ok(f) => self.finish_episode(f, make_task, workers)?,
+                        Ok(f) => self.finish_episode(&f.obs, &f.act, &f.result, make_task, workers, republish)?,
                         Err(RecvTimeoutError::Timeout) => {}
                         Err(RecvTimeoutError::Disconnected) => {
-                            if self.env_steps < total {
-                                return Err(anyhow!("the workers stopped after {} of {total} episodes", self.env_steps));
-                            }
+                            return Err(anyhow!("the workers stopped after {} of {total} episodes", self.env_steps));
                         }
                     }
                 }
+                Ok(())
             })();
             shared.stop.store(true, Ordering::Relaxed);
             drop(rx);
@@ -118,33 +126,10 @@ impl Trainer {
         let ls = self.cfg.learner.learning_starts as u64;
         ls + (self.agent.updates as f64 / self.cfg.learner.updates_per_step).floor() as u64 + self.cfg.train.max_lead
     }
-
-    fn finish_episode(&mut self, f: Finished, make_task: MakeTask, eval_threads: usize) -> Result<()> {
-        self.ingest(&f.obs, &f.act, &f.result)?;
-        if self.env_steps == self.cfg.train.steps {
-            // The last episode: finish its updates first, so the final log row, evaluation and
-            // checkpoint see the same learner state as the one-thread loop would.
-            while self.updates_owed() {
-                self.update()?;
-            }
-        }
-        self.after_step(make_task, eval_threads)
-    }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn worker(
-    w: usize,
-    shared: &Shared,
-    tx: channel::Sender<Finished>,
-    make_task: MakeTask,
-    explore: Explore,
-    act_dim: usize,
-    total: u64,
-    learning_starts: u64,
-    seed: u64,
-    start: u64,
-) -> Result<()> {
+fn worker(w: usize, shared: &Shared, tx: channel::Sender<Finished>, make_task: MakeTask, plan: Plan) -> Result<()> {
+    let Plan { explore, act_dim, total, learning_starts, seed, start } = plan;
     let mut task = make_task()?;
     let mut rng = ChaCha8Rng::seed_from_u64(splitmix64(seed ^ splitmix64(w as u64 + 1) ^ start));
     let mut policy = shared.policy.lock().map_err(|_| anyhow!("policy lock poisoned"))?.clone();
@@ -170,7 +155,7 @@ fn worker(
         let mut obs = Vec::new();
         task.reset(train_scene_seed(seed, next), &mut obs)?;
         let act = if next < learning_starts {
-            (0..act_dim).map(|_| rng.gen_range(-1.0f32..1.0)).collect()
+            uniform_action(act_dim, &mut rng)
         } else {
             policy.act(&obs, 1, explore, &mut rng)?
         };
