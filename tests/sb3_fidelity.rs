@@ -72,17 +72,8 @@ fn close(what: &str, ours: f64, theirs: f64) {
 
 fn compare_weights(a: &Agent, expected: &Value) {
     let expected = named(expected);
-    let mut ours: HashMap<String, Tensor> = HashMap::new();
-    a.actor_p.insert_into(&mut ours);
-    a.critic_p.insert_into(&mut ours);
-    for (n, t) in a.critic_p.names.iter().zip(&a.critic_target) {
-        ours.insert(format!("target.{n}"), t.clone());
-    }
-    if let Some(targets) = &a.actor_target {
-        for (n, t) in a.actor_p.names.iter().zip(targets) {
-            ours.insert(format!("target.{n}"), t.clone());
-        }
-    }
+    // The checkpoint's view of the agent names weights and targets ("target." + name) as the fixture does.
+    let ours = a.state_tensors().unwrap();
     for (name, want) in &expected {
         let got = ours.get(name).unwrap_or_else(|| panic!("no parameter {name}"));
         let (g, w) = (got.flatten_all().unwrap().to_vec1::<f32>().unwrap(), want.flatten_all().unwrap().to_vec1::<f32>().unwrap());

@@ -5,7 +5,7 @@ use super::adam::Adam;
 use super::buffer::Batch;
 use super::hyper::{Algo, LearnerConfig};
 use super::nets::{ActorNet, CriticNet, InputSpec};
-use super::noise::normal_vec;
+use super::noise::normal_tensor;
 use super::params::{ParamBuilder, ParamSet, polyak};
 use super::policy::{Explore, Policy};
 use super::{sac, td3};
@@ -149,13 +149,20 @@ impl Agent {
         if let Some(t) = self.noise_queue.pop_front() {
             return Ok((t * std)?);
         }
-        let n = self.spec.act_dim;
-        Ok(Tensor::from_vec(normal_vec(&mut self.rng, rows * n, std), (rows, n), &Device::Cpu)?)
+        normal_tensor(&mut self.rng, rows, self.spec.act_dim, std)
     }
 
     pub fn target_noise(&mut self, rows: usize, std: f64) -> Result<Tensor> {
-        let n = self.spec.act_dim;
-        Ok(Tensor::from_vec(normal_vec(&mut self.target_rng, rows * n, std), (rows, n), &Device::Cpu)?)
+        normal_tensor(&mut self.target_rng, rows, self.spec.act_dim, std)
+    }
+
+    /// The critic as the actor loss reads it: a gradient-free view of its (just stepped) weights,
+    /// and the batch's encoder features: those of the critic loss, detached, when
+    /// `reuse_critic_features` is on, else encoded again with the stepped encoder (SB3's order).
+    pub fn critic_view_for_actor(&self, critic_loss_features: &Tensor, obs: &Tensor) -> Result<(Vec<Tensor>, Tensor)> {
+        let view = self.critic_p.detached();
+        let features = if self.hp.reuse_critic_features { critic_loss_features.detach() } else { self.critic.features(&view, obs)? };
+        Ok((view, features))
     }
 
     pub fn polyak_critic(&mut self) -> Result<()> {
@@ -209,11 +216,9 @@ impl Agent {
     pub fn load_state(&mut self, map: &HashMap<String, Tensor>) -> Result<()> {
         self.actor_p.load_from(map)?;
         self.critic_p.load_from(map)?;
-        let target_names = |names: &[String]| names.iter().map(|n| format!("target.{n}")).collect::<Vec<_>>();
-        let shapes = |p: &ParamSet| p.vars.iter().map(|v| v.shape().dims().to_vec()).collect::<Vec<_>>().into_iter();
-        self.critic_target = super::params::take_named(&target_names(&self.critic_p.names), map, shapes(&self.critic_p))?;
+        self.critic_target = self.critic_p.take_like(map, "target.")?;
         if self.actor_target.is_some() {
-            self.actor_target = Some(super::params::take_named(&target_names(&self.actor_p.names), map, shapes(&self.actor_p))?);
+            self.actor_target = Some(self.actor_p.take_like(map, "target.")?);
         }
         self.actor_opt.load_from("opt.actor", &self.actor_p, map)?;
         self.critic_opt.load_from("opt.critic", &self.critic_p, map)?;

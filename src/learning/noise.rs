@@ -13,6 +13,11 @@ pub fn normal_vec(rng: &mut impl Rng, n: usize, std: f64) -> Vec<f32> {
     (0..n).map(|_| (standard_normal(rng) * std) as f32).collect()
 }
 
+/// A [rows, cols] tensor of N(0, std²) draws.
+pub fn normal_tensor(rng: &mut impl Rng, rows: usize, cols: usize, std: f64) -> anyhow::Result<candle_core::Tensor> {
+    Ok(candle_core::Tensor::from_vec(normal_vec(rng, rows * cols, std), (rows, cols), &candle_core::Device::Cpu)?)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

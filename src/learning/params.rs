@@ -90,27 +90,25 @@ impl ParamSet {
 
     /// Loads every parameter by name; a missing name or a shape mismatch is an error naming it.
     pub fn load_from(&self, map: &HashMap<String, Tensor>) -> Result<()> {
-        self.assign(&take_named(&self.names, map, self.vars.iter().map(|v| v.shape().dims().to_vec()))?)
+        self.assign(&self.take_like(map, "")?)
     }
-}
 
-/// Looks up `names` in a loaded file, checking each shape.
-pub fn take_named(
-    names: &[String],
-    map: &HashMap<String, Tensor>,
-    shapes: impl Iterator<Item = Vec<usize>>,
-) -> Result<Vec<Tensor>> {
-    names
-        .iter()
-        .zip(shapes)
-        .map(|(name, shape)| {
-            let t = map.get(name).with_context(|| format!("parameter {name} is missing"))?;
-            if t.dims() != shape.as_slice() {
-                bail!("parameter {name} has shape {:?}, the network needs {shape:?}", t.dims());
-            }
-            Ok(t.to_dtype(DType::F32)?)
-        })
-        .collect()
+    /// Tensors shaped like these parameters, looked up in a loaded file as `prefix` + name
+    /// (targets are saved as "target." + name); a missing name or another shape is an error.
+    pub fn take_like(&self, map: &HashMap<String, Tensor>, prefix: &str) -> Result<Vec<Tensor>> {
+        self.names
+            .iter()
+            .zip(&self.vars)
+            .map(|(name, var)| {
+                let key = format!("{prefix}{name}");
+                let t = map.get(&key).with_context(|| format!("parameter {key} is missing"))?;
+                if t.dims() != var.dims() {
+                    bail!("parameter {key} has shape {:?}, the network needs {:?}", t.dims(), var.dims());
+                }
+                Ok(t.to_dtype(DType::F32)?)
+            })
+            .collect()
+    }
 }
 
 /// Polyak averaging, target ← (1 − τ)·target + τ·online, as Stable-Baselines3's polyak_update.

@@ -2,7 +2,7 @@
 //! worker thread. Exploration follows each algorithm: SAC samples its squashed Gaussian, TD3 and
 //! DDPG add Gaussian noise to the deterministic action; evaluation is deterministic.
 use super::nets::ActorNet;
-use super::noise::normal_vec;
+use super::noise::normal_tensor;
 use anyhow::Result;
 use candle_core::{Device, Tensor};
 use rand::Rng;
@@ -32,11 +32,11 @@ impl Policy {
             (Explore::Deterministic, Some(_)) => out.tanh()?,
             (Explore::Deterministic, None) => out,
             (Explore::Stochastic { .. }, Some(log_std)) => {
-                let eps = Tensor::from_vec(normal_vec(rng, rows * act_dim, 1.0), (rows, act_dim), &Device::Cpu)?;
+                let eps = normal_tensor(rng, rows, act_dim, 1.0)?;
                 (out + (log_std.exp()? * eps)?)?.tanh()?
             }
             (Explore::Stochastic { noise_std }, None) => {
-                let eps = Tensor::from_vec(normal_vec(rng, rows * act_dim, noise_std), (rows, act_dim), &Device::Cpu)?;
+                let eps = normal_tensor(rng, rows, act_dim, noise_std)?;
                 (out + eps)?.clamp(-1.0, 1.0)?
             }
         };

@@ -52,14 +52,14 @@ pub fn update(agent: &mut Agent, batch: &Batch) -> Result<UpdateStats> {
     };
 
     // Critics: ½ Σ_heads MSE(Q_i, y).
-    let features = agent.critic.features(&agent.critic_p.live(), &batch.obs)?;
-    let q = agent.critic.q_from_features(&agent.critic_p.live(), &features, &batch.act)?;
+    let critic_live = agent.critic_p.live();
+    let features = agent.critic.features(&critic_live, &batch.obs)?;
+    let q = agent.critic.q_from_features(&critic_live, &features, &batch.act)?;
     let critic_loss = (q.broadcast_sub(&target)?.sqr()?.sum_keepdim(1)?.mean_all()? * 0.5)?;
     agent.critic_opt.step(&agent.critic_p, &critic_loss.backward()?)?;
 
     // Actor: mean(α log π − min_i Q_i(s, a_π)) through the updated, gradient-free critic.
-    let critic_view = agent.critic_p.detached();
-    let features = if agent.hp.reuse_critic_features { features.detach() } else { agent.critic.features(&critic_view, &batch.obs)? };
+    let (critic_view, features) = agent.critic_view_for_actor(&features, &batch.obs)?;
     let q_pi = min_heads(&agent.critic.q_from_features(&critic_view, &features, &act_pi)?)?;
     let actor_loss = ((logp_pi * alpha)? - q_pi)?.mean_all()?;
     agent.actor_opt.step(&agent.actor_p, &actor_loss.backward()?)?;

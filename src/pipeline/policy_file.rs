@@ -3,7 +3,7 @@
 use super::atomic_file::replace_atomically;
 use crate::learning::agent::{Agent, NetSpec};
 use crate::learning::nets::ActorNet;
-use crate::learning::params::{ParamBuilder, take_named};
+use crate::learning::params::ParamBuilder;
 use crate::learning::policy::Policy;
 use anyhow::{Context, Result, bail};
 use candle_core::{Device, Tensor};
@@ -53,6 +53,6 @@ pub fn load_policy(path: &Path, expected: &NetSpec) -> Result<Policy> {
     let mut pb = ParamBuilder::new("actor", &mut rng);
     let actor = ActorNet::new(&mut pb, spec.input, &spec.hidden, spec.act_dim, spec.algo == crate::learning::hyper::Algo::Sac)?;
     let fresh = pb.build()?;
-    let params = take_named(&fresh.names, &map, fresh.vars.iter().map(|v| v.shape().dims().to_vec()))?;
+    let params = fresh.take_like(&map, "")?;
     Ok(Policy { actor, params, version: 0 })
 }
