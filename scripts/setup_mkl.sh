@@ -23,18 +23,11 @@ if [ -f "$dest/VERSION" ] && [ "$(cat "$dest/VERSION")" = "$VERSION $SHA256" ]; 
   exit 0
 fi
 
-py="$(command -v python3 || command -v python || true)"
-if [ -z "$py" ]; then
-  echo "setup_mkl: python3 with pip is needed to fetch the mkl==$VERSION wheel from PyPI" >&2
-  exit 1
-fi
-
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
-echo "setup_mkl: downloading mkl==$VERSION wheel from PyPI (about 220 MB)"
-"$py" -m pip download --quiet --no-deps --only-binary=:all: \
-  --python-version 3.11 --platform manylinux_2_28_x86_64 -d "$tmp" "mkl==$VERSION"
-echo "$SHA256  $tmp/$WHEEL" | sha256sum --check --quiet -
+. "$root/scripts/pypi_wheel.sh"
+echo "setup_mkl: the mkl wheel is about 220 MB"
+fetch_pinned_wheel setup_mkl "mkl==$VERSION" "$WHEEL" "$SHA256" "$tmp"
 
 echo "setup_mkl: unpacking the sequential-layer libraries into $dest/lib"
 "$py" - "$tmp/$WHEEL" "$tmp/unpacked" $LIBS <<'PY'

@@ -23,27 +23,10 @@ if [ "$(uname -sm)" != "Linux x86_64" ]; then
   exit 1
 fi
 
-py="$(command -v python3 || command -v python || true)"
-if [ -z "$py" ]; then
-  echo "setup_mujoco: python3 with pip is needed to fetch the mujoco==$VERSION wheel from PyPI" >&2
-  exit 1
-fi
-
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
-
-echo "setup_mujoco: downloading mujoco==$VERSION wheel from PyPI (binary only, manylinux_2_28_x86_64, cp311)"
-"$py" -m pip download --quiet --no-deps --only-binary=:all: \
-  --python-version 3.11 --platform manylinux_2_28_x86_64 \
-  -d "$tmp" "mujoco==$VERSION"
-
-if [ ! -f "$tmp/$WHEEL" ]; then
-  echo "setup_mujoco: expected $WHEEL, pip fetched: $(ls "$tmp")" >&2
-  exit 1
-fi
-
-echo "setup_mujoco: checking sha256 of $WHEEL"
-echo "$SHA256  $tmp/$WHEEL" | sha256sum --check --quiet -
+. "$root/scripts/pypi_wheel.sh"
+fetch_pinned_wheel setup_mujoco "mujoco==$VERSION" "$WHEEL" "$SHA256" "$tmp"
 
 echo "setup_mujoco: unpacking libmujoco.so.$VERSION and headers into $dest"
 "$py" - "$tmp/$WHEEL" "$tmp/unpacked" <<'PY'
