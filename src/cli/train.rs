@@ -145,11 +145,7 @@ pub fn run(cfg: Config, args: Args) -> Result<()> {
         write_run_config(&dir, &resolved)?;
         Trainer::new(&resolved, input, 4, Some(&dir))?
     };
-    let make_task = |cfg: &Config| {
-        let cfg = cfg.clone();
-        move || -> Result<Box<dyn Task + Send>> { Ok(Box::new(ThrowTask::new(&cfg, tc.repr, tc.object, tc.obstacles)?)) }
-    };
-    let make = make_task(&cfg);
+    let make = || -> Result<Box<dyn Task + Send>> { Ok(Box::new(ThrowTask::new(&cfg, tc.repr, tc.object, tc.obstacles)?)) };
     let workers = tc.resolved_workers();
     if tc.sync {
         trainer.run_sync(&make, &INTERRUPTED)?;
