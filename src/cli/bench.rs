@@ -1,6 +1,6 @@
 use super::{print_json, say};
 use crate::config::Config;
-use crate::experiments::bench::bench_env;
+use crate::experiments::bench::{Workload, bench_env, read_workload};
 use crate::experiments::fidelity::compare_timesteps;
 use anyhow::{Result, bail};
 
@@ -52,6 +52,10 @@ pub enum What {
         object: String,
         #[arg(long, default_value_t = 3)]
         obstacles: usize,
+        /// Throw these (scene seed, action) pairs instead of random ones for --seconds: a CSV
+        /// with a header and `scene_seed,a0,a1,a2,a3` rows (scripts/bench_python.py writes one).
+        #[arg(long)]
+        workload: Option<std::path::PathBuf>,
         #[arg(long)]
         json: bool,
     },
@@ -136,11 +140,16 @@ pub fn run(cfg: Config, what: What) -> Result<()> {
             )?;
             Ok(())
         }
-        What::Env { workers, seconds, object, obstacles, json } => {
+        What::Env { workers, seconds, object, obstacles, workload, json } => {
             if workers == 0 || !(seconds > 0.0) {
                 bail!("--workers must be at least 1 and --seconds positive");
             }
-            let r = bench_env(&cfg, workers, seconds, object.parse()?, obstacles)?;
+            let list = workload.as_deref().map(read_workload).transpose()?;
+            let workload = match &list {
+                Some(l) => Workload::Fixed(l),
+                None => Workload::Random { seconds },
+            };
+            let r = bench_env(&cfg, workers, workload, object.parse()?, obstacles)?;
             if json {
                 print_json(&r)
             } else {

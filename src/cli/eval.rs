@@ -3,7 +3,7 @@
 use super::{print_json, say};
 use crate::config::Config;
 use crate::experiments::parallel::default_workers;
-use crate::pipeline::run_dir::{GridCell, evaluate_grid, read_run_config, write_grid_csv};
+use crate::pipeline::run_dir::{GridCell, evaluate_grid, read_run_config, write_grid_csv, write_throws_csv};
 use crate::pipeline::settings::Obstacles;
 use crate::task::objects::{ObjectKind, parse_list};
 use anyhow::{Result, bail};
@@ -29,6 +29,9 @@ pub struct Args {
     /// CSV output (default: RUN/eval_grid.csv).
     #[arg(long)]
     csv: Option<PathBuf>,
+    /// Also write every throw (cell, scene seed, the action chosen, outcome) to this CSV.
+    #[arg(long)]
+    episodes_csv: Option<PathBuf>,
     /// Throw the demonstration kernel (a = 0) at the same scenes instead of the policy.
     #[arg(long)]
     demo: bool,
@@ -64,6 +67,9 @@ pub fn run(_cfg: Config, args: Args) -> Result<()> {
     let default_csv = if args.demo { "eval_grid_demo.csv" } else { "eval_grid.csv" };
     let csv_path = args.csv.clone().unwrap_or_else(|| args.run.join(default_csv));
     write_grid_csv(&csv_path, &cells)?;
+    if let Some(path) = &args.episodes_csv {
+        write_throws_csv(path, &cells)?;
+    }
     if args.json {
         return print_json(&Report { run: args.run.clone(), seed, cells });
     }

@@ -40,9 +40,38 @@ struct Tally {
     seconds: f64,
 }
 
-pub fn bench_env(cfg: &Config, workers: usize, seconds: f64, object: ObjectKind, obstacles: usize) -> Result<EnvBench> {
+/// What the benchmark throws: random scenes and actions for a while, or a given list.
+pub enum Workload<'a> {
+    Random { seconds: f64 },
+    /// (scene seed, action) pairs, shared out to the workers in order (another tool's
+    /// benchmark can then time the same throws).
+    Fixed(&'a [(u64, [f64; 4])]),
+}
+
+/// Reads a workload CSV: a header, then `scene_seed,a0,a1,a2,a3` per throw.
+pub fn read_workload(path: &std::path::Path) -> Result<Vec<(u64, [f64; 4])>> {
+    let mut r = csv::Reader::from_path(path).map_err(|e| anyhow::anyhow!("cannot read workload {}: {e}", path.display()))?;
+    let mut out = Vec::new();
+    for (i, rec) in r.records().enumerate() {
+        let rec = rec.map_err(|e| anyhow::anyhow!("workload {} line {}: {e}", path.display(), i + 2))?;
+        let bad = || anyhow::anyhow!("workload {} line {}: expected scene_seed,a0,a1,a2,a3", path.display(), i + 2);
+        if rec.len() != 5 {
+            return Err(bad());
+        }
+        let seed: u64 = rec[0].trim().parse().map_err(|_| bad())?;
+        let mut a = [0.0; 4];
+        for k in 0..4 {
+            a[k] = rec[k + 1].trim().parse().map_err(|_| bad())?;
+        }
+        out.push((seed, a));
+    }
+    anyhow::ensure!(!out.is_empty(), "workload {} has no throws", path.display());
+    Ok(out)
+}
+
+pub fn bench_env(cfg: &Config, workers: usize, workload: Workload<'_>, object: ObjectKind, obstacles: usize) -> Result<EnvBench> {
     let workers = workers.max(1);
-    let wall = Duration::from_secs_f64(seconds);
+    let next = std::sync::atomic::AtomicUsize::new(0);
     let per = on_workers(workers, |w| -> Result<Tally> {
         let mut env = ThrowEnv::new(cfg)?;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1000 + w as u64);
@@ -50,9 +79,20 @@ pub fn bench_env(cfg: &Config, workers: usize, seconds: f64, object: ObjectKind,
         env.reset(rng.r#gen(), object, obstacles)?;
         let start = Instant::now();
         let mut t = Tally::default();
-        while start.elapsed() < wall {
-            env.reset(rng.r#gen(), object, obstacles)?;
-            let a: [f64; 4] = std::array::from_fn(|_| rng.gen_range(-1.0..=1.0));
+        loop {
+            let (seed, a) = match &workload {
+                Workload::Random { seconds } => {
+                    if start.elapsed() >= Duration::from_secs_f64(*seconds) {
+                        break;
+                    }
+                    (rng.r#gen(), std::array::from_fn(|_| rng.gen_range(-1.0..=1.0)))
+                }
+                Workload::Fixed(list) => match list.get(next.fetch_add(1, std::sync::atomic::Ordering::Relaxed)) {
+                    Some(&throw) => throw,
+                    None => break,
+                },
+            };
+            env.reset(seed, object, obstacles)?;
             let o = env.step(&a, false)?;
             t.steps += o.steps;
             t.throws += 1;

@@ -1,6 +1,6 @@
 //! Deterministic evaluation of a policy on held-out scenes: episode j throws at the scene drawn
 //! from `seed + j`, across threads each owning a task; results do not depend on the thread count.
-use super::task::Task;
+use super::task::{StepResult, Task};
 use crate::experiments::parallel::map_with_state;
 use crate::experiments::stats::wilson95;
 use crate::learning::policy::{Explore, Policy};
@@ -26,9 +26,27 @@ pub fn evaluate<T: Task>(
     seed: u64,
     threads: usize,
 ) -> Result<EvalSummary> {
+    Ok(summarize(&evaluate_policy_episodes(policy, make_task, episodes, seed, threads)?))
+}
+
+pub fn evaluate_policy_episodes<T: Task>(
+    policy: &Policy,
+    make_task: impl Fn() -> Result<T> + Sync,
+    episodes: usize,
+    seed: u64,
+    threads: usize,
+) -> Result<Vec<Episode>> {
     // Deterministic acting draws no noise; the RNG only satisfies the signature.
     let act = |obs: &[f32]| policy.act(obs, 1, Explore::Deterministic, &mut rand_chacha::ChaCha8Rng::seed_from_u64(0));
-    evaluate_actor(&act, make_task, episodes, seed, threads)
+    evaluate_episodes(&act, make_task, episodes, seed, threads)
+}
+
+/// One evaluation throw: the scene, the action the actor chose there, and what it did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Episode {
+    pub scene_seed: u64,
+    pub action: Vec<f32>,
+    pub result: StepResult,
 }
 
 /// The same protocol for any deterministic actor (the demonstration kernel is `|_| a = 0`).
@@ -39,18 +57,36 @@ pub fn evaluate_actor<T: Task>(
     seed: u64,
     threads: usize,
 ) -> Result<EvalSummary> {
-    let results = map_with_state(threads, episodes, || Ok((make_task()?, Vec::new())), |(task, obs), j| {
-        task.reset(seed + j as u64, obs)?;
-        task.step(&act(obs)?)
-    })?;
-    let n = results.len();
-    let successes = results.iter().filter(|r| r.valid && r.success).count();
-    Ok(EvalSummary {
+    Ok(summarize(&evaluate_episodes(act, make_task, episodes, seed, threads)?))
+}
+
+/// Every throw of the protocol, in scene order.
+pub fn evaluate_episodes<T: Task>(
+    act: &(dyn Fn(&[f32]) -> Result<Vec<f32>> + Sync),
+    make_task: impl Fn() -> Result<T> + Sync,
+    episodes: usize,
+    seed: u64,
+    threads: usize,
+) -> Result<Vec<Episode>> {
+    map_with_state(threads, episodes, || Ok((make_task()?, Vec::new())), |(task, obs), j| {
+        let scene_seed = seed + j as u64;
+        task.reset(scene_seed, obs)?;
+        let action = act(obs)?;
+        let result = task.step(&action)?;
+        Ok(Episode { scene_seed, action, result })
+    })
+}
+
+pub fn summarize(episodes: &[Episode]) -> EvalSummary {
+    let n = episodes.len();
+    let results = episodes.iter().map(|e| e.result);
+    let successes = results.clone().filter(|r| r.valid && r.success).count();
+    EvalSummary {
         episodes: n,
         success_rate: successes as f64 / n.max(1) as f64,
         ci95: wilson95(successes, n),
-        collision_rate: results.iter().filter(|r| r.collision).count() as f64 / n.max(1) as f64,
-        mean_reward: results.iter().map(|r| if r.valid { r.reward } else { 0.0 }).sum::<f64>() / n.max(1) as f64,
-        invalid: results.iter().filter(|r| !r.valid).count(),
-    })
+        collision_rate: results.clone().filter(|r| r.collision).count() as f64 / n.max(1) as f64,
+        mean_reward: results.clone().map(|r| if r.valid { r.reward } else { 0.0 }).sum::<f64>() / n.max(1) as f64,
+        invalid: results.filter(|r| !r.valid).count(),
+    }
 }

@@ -1,6 +1,7 @@
 //! The training pipeline: tasks as the learner sees them, the worker pool and the learner loop,
 //! evaluation, and what a run writes (logs, checkpoints, the policy).
 pub mod atomic_file;
+pub mod batch;
 pub mod evaluate;
 pub mod policy_file;
 pub mod progress_bar;

@@ -2,7 +2,7 @@
 //! the checkpoint and the policy; training a fresh run or continuing one from its checkpoint; and
 //! the evaluation grid (objects × obstacle counts) of its policy.
 use super::atomic_file::replace_atomically;
-use super::evaluate::{EvalSummary, evaluate, evaluate_actor};
+use super::evaluate::{Episode, evaluate_episodes, evaluate_policy_episodes, summarize};
 use super::policy_file::load_policy;
 use super::run_log::{EVAL, PROGRESS};
 use super::settings::{Obstacles, Repr};
@@ -94,6 +94,9 @@ pub struct GridCell {
     pub ci95: [f64; 2],
     pub collision_rate: f64,
     pub mean_reward: f64,
+    /// Every throw behind the rates (not in the grid CSV; `eval --episodes-csv` writes them).
+    #[serde(skip)]
+    pub throws: Vec<Episode>,
 }
 
 /// The run's policy (or, with `demo`, the demonstration kernel a = 0) on `episodes` scenes from
@@ -116,11 +119,12 @@ pub fn evaluate_grid(dir: &Path, cells: &[(ObjectKind, usize)], episodes: usize,
             n_critics: cfg.learner.n_critics(),
         };
         let make = || -> Result<Box<dyn Task + Send>> { Ok(Box::new(ThrowTask::new(&cfg, tc.repr, object, Obstacles::Fixed(k))?)) };
-        let e: EvalSummary = if demo {
-            evaluate_actor(&|_: &[f32]| Ok(vec![0.0f32; 4]), make, episodes, seed, workers)?
+        let throws = if demo {
+            evaluate_episodes(&|_: &[f32]| Ok(vec![0.0f32; 4]), make, episodes, seed, workers)?
         } else {
-            evaluate(&load_policy(&dir.join(POLICY), &expected)?, make, episodes, seed, workers)?
+            evaluate_policy_episodes(&load_policy(&dir.join(POLICY), &expected)?, make, episodes, seed, workers)?
         };
+        let e = summarize(&throws);
         out.push(GridCell {
             object,
             obstacles: k,
@@ -129,6 +133,7 @@ pub fn evaluate_grid(dir: &Path, cells: &[(ObjectKind, usize)], episodes: usize,
             ci95: e.ci95,
             collision_rate: e.collision_rate,
             mean_reward: e.mean_reward,
+            throws,
         });
     }
     Ok(out)
@@ -161,9 +166,30 @@ pub fn read_grid_csv(path: &Path) -> Result<Vec<GridCell>> {
                 ci95: [g.ci95_lo, g.ci95_hi],
                 collision_rate: g.collision_rate,
                 mean_reward: g.mean_reward,
+                throws: Vec::new(),
             })
         })
         .collect()
+}
+
+/// Every throw of an evaluation grid as CSV: the cell, the scene seed, the action chosen there
+/// and its outcome (a Python environment reset with that seed sees the same scene).
+pub fn write_throws_csv(path: &Path, cells: &[GridCell]) -> Result<()> {
+    replace_atomically(path, |tmp| {
+        let mut w = csv::Writer::from_path(tmp)?;
+        w.write_record(["object", "obstacles", "scene_seed", "a0", "a1", "a2", "a3", "reward", "success", "collision", "valid"])?;
+        for c in cells {
+            for t in &c.throws {
+                let mut rec = vec![c.object.name().to_string(), c.obstacles.to_string(), t.scene_seed.to_string()];
+                rec.extend(t.action.iter().map(|a| format!("{a:e}")));
+                let r = &t.result;
+                rec.extend([format!("{:e}", r.reward), r.success.to_string(), r.collision.to_string(), r.valid.to_string()]);
+                w.write_record(&rec)?;
+            }
+        }
+        w.flush()?;
+        Ok(())
+    })
 }
 
 /// The grid as CSV, written through a temporary file (a reader never sees half of it).

@@ -7,6 +7,7 @@ use crate::learning::nets::InputSpec;
 use crate::task::env::ThrowEnv;
 use crate::task::objects::ObjectKind;
 use crate::task::observation;
+use crate::task::outcome::ThrowOutcome;
 use anyhow::{Result, bail};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -63,12 +64,39 @@ pub struct ThrowTask {
     obstacles: Obstacles,
     input: InputSpec,
     action: [f64; 4],
+    /// This episode's obstacle count (drawn per scene when the setting is mixed).
+    count: usize,
 }
 
 impl ThrowTask {
     pub fn new(cfg: &Config, repr: Repr, object: ObjectKind, obstacles: Obstacles) -> Result<Self> {
         let input = input_spec(cfg, repr, obstacles)?;
-        Ok(Self { env: ThrowEnv::new(cfg)?, repr, object, obstacles, input, action: [0.0; 4] })
+        Ok(Self { env: ThrowEnv::new(cfg)?, repr, object, obstacles, input, action: [0.0; 4], count: 0 })
+    }
+
+    pub fn env(&self) -> &ThrowEnv {
+        &self.env
+    }
+
+    pub fn object(&self) -> ObjectKind {
+        self.object
+    }
+
+    /// The obstacle count of the current episode.
+    pub fn episode_obstacles(&self) -> usize {
+        self.count
+    }
+
+    /// One throw with the whole outcome (landing, release, end), for callers that report more
+    /// than the learner's reward (the Python binding, per-episode evaluation output).
+    pub fn throw(&mut self, action: &[f32]) -> Result<ThrowOutcome> {
+        if action.len() != 4 {
+            bail!("an action has 4 components, got {}", action.len());
+        }
+        for (a, &v) in self.action.iter_mut().zip(action) {
+            *a = v as f64;
+        }
+        self.env.step(&self.action, false)
     }
 }
 
@@ -88,6 +116,7 @@ impl Task for ThrowTask {
             Obstacles::Mixed => ChaCha8Rng::seed_from_u64(scene_seed ^ 0x00b5_7ac1e5).gen_range(0..=MIXED_MAX),
         };
         self.env.reset(scene_seed, self.object, k)?;
+        self.count = k;
         obs.clear();
         let epr = self.env.epr()?;
         match self.repr {
@@ -104,10 +133,7 @@ impl Task for ThrowTask {
     }
 
     fn step(&mut self, action: &[f32]) -> Result<StepResult> {
-        for (a, &v) in self.action.iter_mut().zip(action) {
-            *a = v as f64;
-        }
-        let o = self.env.step(&self.action, false)?;
+        let o = self.throw(action)?;
         Ok(StepResult { reward: o.reward, success: o.success, collision: o.collision, valid: o.valid })
     }
 }

@@ -2,6 +2,7 @@
 //! to ids once, and offers the operations a throw needs (pose the arm, grasp and release, place
 //! basket and obstacles, step, read contacts). It knows nothing of kernels, rewards or learners.
 mod ids;
+pub mod log;
 mod simulator;
 
 pub use ids::{GeomKind, SceneIds, ARM_JOINTS, OBSTACLE_SLOTS};

@@ -1,0 +1,121 @@
+"""Trained safethrow policies in numpy: ``load(path)`` reads a run's ``policy.safetensors`` (the
+actor's weights and the network spec written beside them) and returns an actor that maps an
+observation to its deterministic action, as ``safethrow eval`` throws it."""
+from __future__ import annotations
+
+import json
+import os
+import struct
+
+import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
+
+SPEC_KEY = "policy.spec"
+DTYPES = {"F32": np.float32, "F64": np.float64, "U8": np.uint8}
+KERNEL = 3
+
+
+def read_safetensors(path) -> dict:
+    """The tensors of a safetensors file (8-byte little-endian header length, JSON header, data)."""
+    with open(path, "rb") as f:
+        raw = f.read()
+    if len(raw) < 8:
+        raise ValueError(f"policy {path} is too short to be a safetensors file")
+    (n,) = struct.unpack("<Q", raw[:8])
+    try:
+        header = json.loads(raw[8 : 8 + n])
+    except (ValueError, UnicodeDecodeError) as e:
+        raise ValueError(f"policy {path} has an unreadable header ({e})") from None
+    data = raw[8 + n :]
+    out = {}
+    for name, info in header.items():
+        if name == "__metadata__":
+            continue
+        if info["dtype"] not in DTYPES:
+            raise ValueError(f"policy {path}: tensor {name} has dtype {info['dtype']}, not one safethrow writes")
+        lo, hi = info["data_offsets"]
+        if hi > len(data):
+            raise ValueError(f"policy {path} is truncated (tensor {name} ends past the file)")
+        out[name] = np.frombuffer(data[lo:hi], dtype=DTYPES[info["dtype"]]).reshape(info["shape"]).copy()
+    return out
+
+
+def read_policy(path) -> tuple[dict, dict]:
+    """(spec, tensors) of a policy file; the spec says algorithm, input layout and hidden sizes."""
+    path = os.fspath(path)
+    if not os.path.exists(path):
+        raise FileNotFoundError(f"policy {path} does not exist")
+    t = read_safetensors(path)
+    if SPEC_KEY not in t:
+        raise ValueError(f"policy {path} has no spec: is it a safethrow policy.safetensors?")
+    return json.loads(t.pop(SPEC_KEY).tobytes()), t
+
+
+def relu(x):
+    return np.maximum(x, 0.0)
+
+
+def im2col(x: np.ndarray) -> np.ndarray:
+    """[B, H, W, C] → [B, H−2, W−2, 9·C], columns ordered (ky, kx, c) as safethrow's weights."""
+    win = sliding_window_view(x, (KERNEL, KERNEL), axis=(1, 2))  # [B, H-2, W-2, C, ky, kx]
+    b, h, w, c = win.shape[:4]
+    return win.transpose(0, 1, 2, 4, 5, 3).reshape(b, h, w, KERNEL * KERNEL * c)
+
+
+class Actor:
+    """The deterministic actor of a safethrow policy (float32 arithmetic, as the Rust actor)."""
+
+    def __init__(self, spec: dict, tensors: dict):
+        self.spec = spec
+        self.t = tensors
+        self.input = spec["input"]
+        self.algo = spec["algo"]
+        self.hidden = spec["hidden"]
+
+    @property
+    def obs_dim(self) -> int:
+        i = self.input
+        return i["dim"] if i["kind"] == "flat" else i["side"] ** 2 + i["extra"]
+
+    def _linear(self, name, x, act=True):
+        y = x @ self.t[f"actor.{name}.weight"] + self.t[f"actor.{name}.bias"]
+        return relu(y) if act else y
+
+    def _encode(self, rows: np.ndarray) -> np.ndarray:
+        if self.input["kind"] == "flat":
+            return rows
+        m, b = self.input["side"], rows.shape[0]
+        grid = rows[:, : m * m].reshape(b, m, m, 1)
+        h1 = self._linear("encoder.conv1", im2col(grid))
+        h2 = self._linear("encoder.conv2", im2col(h1))
+        f = self._linear("encoder.dense", h2.reshape(b, -1))
+        return np.concatenate([f, rows[:, m * m :]], axis=1)
+
+    def rows(self, obs) -> np.ndarray:
+        """An observation (flat row, EPR vector, PFR dict; one or a batch) → float32 rows [B, D]."""
+        if isinstance(obs, dict):
+            grid = np.asarray(obs["grid"], np.float32)
+            proprio = np.asarray(obs["proprio"], np.float32)
+            if proprio.ndim == 1:
+                grid, proprio = grid[None], proprio[None]
+            rows = np.concatenate([grid.reshape(grid.shape[0], -1), proprio], axis=1)
+        else:
+            rows = np.asarray(obs, np.float32)
+            rows = rows[None] if rows.ndim == 1 else rows
+        if rows.shape[1] != self.obs_dim:
+            raise ValueError(f"this policy reads {self.obs_dim} values per observation, got {rows.shape[1]}")
+        return rows
+
+    def __call__(self, obs) -> np.ndarray:
+        """Deterministic actions in [-1, 1]: [4] for one observation, [B, 4] for a batch."""
+        single = (isinstance(obs, dict) and np.ndim(obs["proprio"]) == 1) or (not isinstance(obs, dict) and np.ndim(obs) == 1)
+        h = self._encode(self.rows(obs))
+        for i in range(len(self.hidden)):
+            h = self._linear(f"latent_pi.{i}", h)
+        a = np.tanh(self._linear("mu", h, act=False)).astype(np.float32)
+        return a[0] if single else a
+
+
+def load(path) -> Actor:
+    spec, tensors = read_policy(path)
+    return Actor(spec, tensors)

@@ -1,0 +1,156 @@
+"""Stable-Baselines3 over the Rust simulator: ``ThrowVecEnv`` (an SB3 ``VecEnv`` stepping its
+environments on Rust threads; SB3's own convention of same-step reset with
+``info["terminal_observation"]``), ``PfrCnn`` (the paper's CNN as a features extractor for the
+PFR dict observation) and ``load_actor`` (a safethrow ``policy.safetensors`` into an SB3 actor).
+Needs ``pip install stable-baselines3`` (and torch)."""
+from __future__ import annotations
+
+import numpy as np
+import torch
+from gymnasium import spaces as gym_spaces
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from stable_baselines3.common.vec_env import VecEnv
+from torch import nn
+
+from .policy import read_policy
+from .vector import Batched
+
+CNN_FEATURES = 256
+
+
+class ThrowVecEnv(VecEnv):
+    """Arguments as ``safethrow.vector.ThrowVectorEnv``. Every step ends every episode; ``seed(S)``
+    makes the next reset throw sub-environment i at scene S + i."""
+
+    render_mode = None
+
+    def __init__(self, num_envs: int, object: str = "milk", obstacles=3, repr: str = "epr", grid: int | None = None, config=None, threads: int | None = None):
+        self._b = Batched(num_envs, object, obstacles, repr, grid, config, threads)
+        super().__init__(num_envs, self._b.single_observation_space, self._b.single_action_space)
+        self._actions = None
+
+    def reset(self):
+        rows = self._b.reset(list(self._seeds))
+        self._reset_seeds()
+        self._reset_options()
+        self.reset_infos = [{"scene_seed": int(s)} for s in self._b.scene_seeds]
+        return self._b.obs(rows)
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = actions
+
+    def step_wait(self):
+        finished_rows, finished_seeds, out = self._b.step(self._actions)
+        infos = []
+        for i in range(self.num_envs):
+            infos.append(
+                {
+                    "terminal_observation": self._b.single_obs(finished_rows, i),
+                    "TimeLimit.truncated": False,
+                    "success": bool(out["success"][i]),
+                    "is_success": bool(out["success"][i]),
+                    "landed": bool(out["landed"][i]),
+                    "collision": bool(out["collision"][i]),
+                    "valid": bool(out["valid"][i]),
+                    "scene_seed": int(finished_seeds[i]),
+                }
+            )
+        self.reset_infos = [{"scene_seed": int(s)} for s in self._b.scene_seeds]
+        return self._b.obs(self._b.rows), out["reward"].astype(np.float32), np.ones(self.num_envs, dtype=bool), infos
+
+    def close(self) -> None:
+        pass
+
+    def get_attr(self, attr_name: str, indices=None) -> list:
+        if attr_name == "render_mode":
+            return [None for _ in self._get_indices(indices)]
+        raise AttributeError(f"ThrowVecEnv sub-environments have no attribute '{attr_name}'")
+
+    def set_attr(self, attr_name: str, value, indices=None) -> None:
+        raise AttributeError(f"ThrowVecEnv sub-environments live in Rust: '{attr_name}' cannot be set")
+
+    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list:
+        raise AttributeError(f"ThrowVecEnv sub-environments live in Rust: no method '{method_name}'")
+
+    def env_is_wrapped(self, wrapper_class, indices=None) -> list:
+        return [False for _ in self._get_indices(indices)]
+
+
+class PfrCnn(BaseFeaturesExtractor):
+    """The paper's PFR encoder: grid (1, M, M) → conv16 3×3 → ReLU → conv32 3×3 → ReLU →
+    flatten → Linear 256 → ReLU, concatenated with the 7 proprioceptive values (263 features).
+    Use with ``MultiInputPolicy`` and ``policy_kwargs=dict(features_extractor_class=PfrCnn)``."""
+
+    def __init__(self, observation_space: gym_spaces.Dict):
+        side = observation_space["grid"].shape[-1]
+        extra = observation_space["proprio"].shape[0]
+        super().__init__(observation_space, features_dim=CNN_FEATURES + extra)
+        s2 = side - 4
+        self.conv1 = nn.Conv2d(1, 16, 3)
+        self.conv2 = nn.Conv2d(16, 32, 3)
+        self.dense = nn.Linear(32 * s2 * s2, CNN_FEATURES)
+
+    def forward(self, obs: dict) -> torch.Tensor:
+        h = torch.relu(self.conv2(torch.relu(self.conv1(obs["grid"]))))
+        f = torch.relu(self.dense(h.flatten(1)))
+        return torch.cat([f, obs["proprio"]], dim=1)
+
+
+# Layouts: safethrow stores every dense weight as [in, out] (torch: weight.T); a convolution as
+# [(ky·3 + kx)·in + c, out] (its NHWC im2col columns; torch: [out, in, ky, kx]); the dense layer
+# after the convolutions reads the feature map flattened as (y, x, c), torch flattens (c, y, x).
+
+
+def linear_to_torch(w: np.ndarray) -> torch.Tensor:
+    return torch.from_numpy(np.ascontiguousarray(w.T))
+
+
+def conv_to_torch(w: np.ndarray, cin: int) -> torch.Tensor:
+    """[(ky·3 + kx)·in + c, out] → [out, in, ky, kx]."""
+    k2, out = w.shape[0] // cin, w.shape[1]
+    k = int(round(k2**0.5))
+    return torch.from_numpy(np.ascontiguousarray(w.reshape(k, k, cin, out).transpose(3, 2, 0, 1)))
+
+
+def dense_after_conv_to_torch(w: np.ndarray, s2: int, channels: int) -> torch.Tensor:
+    """Rows in (y, x, c) order → a torch weight [out, c·y·x] for torch's (c, y, x) flatten."""
+    out = w.shape[1]
+    return torch.from_numpy(np.ascontiguousarray(w.reshape(s2, s2, channels, out).transpose(3, 2, 0, 1).reshape(out, -1)))
+
+
+def actor_state_dict(path) -> dict:
+    """A safethrow policy file as the state dict of an SB3 SAC/TD3 ``Actor`` (features extractor
+    ``PfrCnn`` for PFR, ``FlattenExtractor`` for EPR; ``net_arch`` the policy's hidden sizes)."""
+    spec, t = read_policy(path)
+    sd = {}
+    n_hidden = len(spec["hidden"])
+    for i in range(n_hidden):
+        sd[f"latent_pi.{2 * i}.weight"] = linear_to_torch(t[f"actor.latent_pi.{i}.weight"])
+        sd[f"latent_pi.{2 * i}.bias"] = torch.from_numpy(t[f"actor.latent_pi.{i}.bias"].copy())
+    if spec["algo"] == "sac":
+        for name in ("mu", "log_std"):
+            sd[f"{name}.weight"] = linear_to_torch(t[f"actor.{name}.weight"])
+            sd[f"{name}.bias"] = torch.from_numpy(t[f"actor.{name}.bias"].copy())
+    else:
+        # TD3/DDPG's SB3 actor is one nn.Sequential: hidden layers, the output layer, tanh.
+        sd = {k.replace("latent_pi.", "mu."): v for k, v in sd.items()}
+        sd[f"mu.{2 * n_hidden}.weight"] = linear_to_torch(t["actor.mu.weight"])
+        sd[f"mu.{2 * n_hidden}.bias"] = torch.from_numpy(t["actor.mu.bias"].copy())
+    if spec["input"]["kind"] == "grid":
+        s2 = spec["input"]["side"] - 4
+        fe = "features_extractor."
+        sd[fe + "conv1.weight"] = conv_to_torch(t["actor.encoder.conv1.weight"], 1)
+        sd[fe + "conv1.bias"] = torch.from_numpy(t["actor.encoder.conv1.bias"].copy())
+        sd[fe + "conv2.weight"] = conv_to_torch(t["actor.encoder.conv2.weight"], 16)
+        sd[fe + "conv2.bias"] = torch.from_numpy(t["actor.encoder.conv2.bias"].copy())
+        sd[fe + "dense.weight"] = dense_after_conv_to_torch(t["actor.encoder.dense.weight"], s2, 32)
+        sd[fe + "dense.bias"] = torch.from_numpy(t["actor.encoder.dense.bias"].copy())
+    return sd
+
+
+def load_actor(model, path) -> None:
+    """Loads a safethrow policy into ``model.actor`` of an SB3 SAC, TD3 or DDPG model built with
+    the same network (``net_arch`` = the policy's hidden sizes; ``PfrCnn`` for PFR)."""
+    missing, unexpected = model.actor.load_state_dict(actor_state_dict(path), strict=False)
+    if missing or unexpected:
+        raise ValueError(f"policy {path} does not fit this SB3 actor (missing {missing}, unexpected {unexpected})")

@@ -1,0 +1,56 @@
+"""Observation and action spaces of the throwing task, and the flat Rust row → observation."""
+import numpy as np
+from gymnasium import spaces
+
+#: The kernel block (j_i, j_f, t_r, θ) and the object position: the values beside the PFR grid.
+PROPRIO = 7
+
+
+def action_space() -> spaces.Box:
+    return spaces.Box(-1.0, 1.0, (4,), np.float32)
+
+
+def observation_space(repr: str, obs_dim: int, grid: int | None) -> spaces.Space:
+    """EPR: a Box of 13 + 6K values. PFR: a Dict of the grid (1, M, M) and the 7 proprioceptive
+    values."""
+    if repr == "epr":
+        return spaces.Box(-np.inf, np.inf, (obs_dim,), np.float32)
+    return spaces.Dict(
+        {
+            "grid": spaces.Box(-np.inf, np.inf, (1, grid, grid), np.float32),
+            "proprio": spaces.Box(-np.inf, np.inf, (PROPRIO,), np.float32),
+        }
+    )
+
+
+def split_rows(rows: np.ndarray, repr: str, grid: int | None):
+    """Rows [N, D] as the Rust task lays them out → batched observations (EPR: the rows; PFR:
+    a dict of [N, 1, M, M] and [N, 7])."""
+    if repr == "epr":
+        return rows
+    n, m = rows.shape[0], grid
+    return {
+        "grid": np.ascontiguousarray(rows[:, : m * m].reshape(n, 1, m, m)),
+        "proprio": np.ascontiguousarray(rows[:, m * m :]),
+    }
+
+
+def check_repr(repr: str) -> str:
+    if repr not in ("epr", "pfr"):
+        raise ValueError(f"unknown representation '{repr}' (known: epr, pfr)")
+    return repr
+
+
+def obstacles_arg(obstacles) -> str:
+    """The obstacle setting as the Rust side parses it: a count or 'mixed'."""
+    if isinstance(obstacles, (bool, float)):
+        raise ValueError(f"obstacles must be a count 0..=5 or 'mixed', got {obstacles!r}")
+    return str(obstacles)
+
+
+def action_rows(actions, n: int) -> np.ndarray:
+    """Actions as a C-contiguous float32 [n, 4] array, with a one-line error for anything else."""
+    a = np.asarray(actions, dtype=np.float32)
+    if a.size != 4 * n:
+        raise ValueError(f"expected {n} actions of 4 values, got an array of shape {a.shape}")
+    return np.ascontiguousarray(a.reshape(n, 4))

@@ -1,0 +1,54 @@
+"""Trained policies from Python: the numpy actor takes the Rust evaluation's action per scene."""
+import csv
+
+import numpy as np
+import pytest
+
+import safethrow
+from safethrow import policy as policy_mod
+from conftest import REPO
+
+RUNS = REPO / "results" / "runs"
+
+
+def eval_throws(cli, run, obstacles, tmp_path, episodes=20):
+    out = tmp_path / "throws.csv"
+    cli("eval", "--run", str(run), "--objects", "milk", "--obstacles", str(obstacles), "--episodes", str(episodes), "--csv", str(tmp_path / "grid.csv"), "--episodes-csv", str(out))
+    with open(out) as f:
+        return list(csv.DictReader(f))
+
+
+@pytest.mark.parametrize("run, repr, obstacles", [("sac_epr_milk_k3", "epr", 3), ("td3_epr_milk_k0", "epr", 0), ("sac_pfr15_milk_mixed", "pfr", 5)])
+def test_numpy_actor_and_env_reproduce_safethrow_eval(cli, tmp_path, run, repr, obstacles):
+    actor = safethrow.policy.load(RUNS / run / "policy.safetensors")
+    env = safethrow.ThrowEnv("milk", obstacles, repr)
+    rows = eval_throws(cli, RUNS / run, obstacles, tmp_path)
+    assert len(rows) == 20
+    for row in rows:
+        obs, _ = env.reset(seed=int(row["scene_seed"]))
+        rust_action = np.array([float(row[f"a{k}"]) for k in range(4)], np.float32)
+        np.testing.assert_allclose(actor(obs), rust_action, atol=1e-5, rtol=0)
+        # The Rust action itself, thrown from Python, has the Rust outcome exactly.
+        _, reward, _, _, info = env.step(rust_action)
+        assert reward == float(row["reward"])
+        assert info["success"] == (row["success"] == "true") and info["collision"] == (row["collision"] == "true")
+
+
+def test_batched_actions_match_single():
+    actor = safethrow.policy.load(RUNS / "sac_pfr15_milk_mixed" / "policy.safetensors")
+    env = safethrow.ThrowEnv("milk", 3, "pfr")
+    obs = [env.reset(seed=s)[0] for s in range(4)]
+    batch = {k: np.stack([o[k] for o in obs]) for k in obs[0]}
+    np.testing.assert_allclose(actor(batch), np.stack([actor(o) for o in obs]), atol=1e-6)
+
+
+def test_bad_policy_files(tmp_path):
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        policy_mod.load(tmp_path / "missing.safetensors")
+    bad = tmp_path / "bad.safetensors"
+    bad.write_bytes(b"\x05\x00")
+    with pytest.raises(ValueError, match="too short"):
+        policy_mod.load(bad)
+    actor = policy_mod.load(RUNS / "sac_epr_milk_k3" / "policy.safetensors")
+    with pytest.raises(ValueError, match="reads 31 values"):
+        actor(np.zeros(13, np.float32))
