@@ -10,15 +10,18 @@ import safethrow
 from safethrow import MujocoError, MujocoWarning, SafethrowError, _native
 
 # Gymnasium's checker warns about unbounded Box spaces; ours are unbounded on purpose (no honest
-# finite bound holds for every config), so those two messages are expected and nothing else is.
+# finite bound holds for every config), so those two messages are expected.
 UNBOUNDED = ("minimum value is -infinity", "maximum value is infinity")
+# SB3's checker takes the (1, M, M) grid for an image meant for its CnnPolicy (uint8, 0-255, at
+# least 36x36); it is a float potential field read by safethrow.sb3.PfrCnn instead.
+NOT_AN_IMAGE = ("observation grid is an image", "observation space grid is an image", "minimal resolution for an image")
 
 
-def check_quietly(check, env):
+def check_quietly(check, env, expected=UNBOUNDED):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check(env)
-    other = [str(w.message) for w in caught if not any(u in str(w.message) for u in UNBOUNDED)]
+    other = [str(w.message) for w in caught if not any(u in str(w.message) for u in expected)]
     assert other == [], other
 
 
@@ -34,7 +37,7 @@ def test_sb3_check_env(kwargs):
     sb3 = pytest.importorskip("stable_baselines3", reason="Stable-Baselines3 is not installed: pip install stable-baselines3")
     from stable_baselines3.common.env_checker import check_env
 
-    check_quietly(lambda e: check_env(e, warn=True), gym.make("safethrow/Throw-v0", **kwargs).unwrapped)
+    check_quietly(lambda e: check_env(e, warn=True), gym.make("safethrow/Throw-v0", **kwargs).unwrapped, UNBOUNDED + NOT_AN_IMAGE)
     assert sb3.__version__
 
 
