@@ -132,6 +132,41 @@ impl Env {
         Ok(d)
     }
 
+    /// What another implementation of the same throw needs (scripts/python_throw_loop.py): the
+    /// fitted kernel's knots and demonstration parameters, the action box, the gripper openings,
+    /// the simulation settings and the MJCF file.
+    fn throw_setup<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let env = self.task.env();
+        let (cfg, kernel) = (env.config(), env.kernel());
+        let d = PyDict::new(py);
+        d.set_item("knots", kernel.knots().iter().map(|k| k.to_vec()).collect::<Vec<_>>())?;
+        d.set_item("demo", kernel.demo.as_array().to_vec())?;
+        d.set_item("demo_fraction", env.action_box().demo_fraction())?;
+        let b = &cfg.action_box;
+        d.set_item("halfwidths", vec![b.pan_start_halfwidth, b.pan_end_halfwidth, b.release_fraction_halfwidth, b.duration_halfwidth])?;
+        d.set_item("finger_closed", safethrow::task::env::finger_closed(self.task.object()))?;
+        d.set_item("finger_open", safethrow::task::env::FINGER_OPEN)?;
+        d.set_item("max_joint_speed", safethrow::task::action_box::MAX_JOINT_SPEED)?;
+        let s = &cfg.sim;
+        d.set_item("timestep", s.timestep)?;
+        d.set_item("rest_speed", s.rest_speed)?;
+        d.set_item("rest_time", s.rest_time)?;
+        d.set_item("post_release_cap", s.post_release_cap)?;
+        d.set_item("workspace_min", s.workspace_min.to_vec())?;
+        d.set_item("workspace_max", s.workspace_max.to_vec())?;
+        let sc = &cfg.scene;
+        d.set_item("basket_x", sc.basket_x.to_vec())?;
+        d.set_item("basket_y", sc.basket_y.to_vec())?;
+        d.set_item("region_x", sc.region_x.to_vec())?;
+        d.set_item("region_y", sc.region_y.to_vec())?;
+        d.set_item("obstacle_half_size", sc.obstacle_half_size.to_vec())?;
+        d.set_item("obstacle_gap", sc.obstacle_gap)?;
+        d.set_item("basket_gap", sc.basket_gap)?;
+        let mjcf = safethrow::config::Config::locate(&cfg.mjcf_dir);
+        d.set_item("mjcf_file", self.task.object().mjcf_file(&mjcf))?;
+        Ok(d)
+    }
+
     /// The current scene: the basket's floor centre and each obstacle's centre and half-size.
     fn scene<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let scene = self.task.env().scene().map_err(|e| SafethrowError::new_err(format!("{e:#}")))?;

@@ -58,6 +58,11 @@ impl ActionBox {
     }
 
     /// Maps an action onto kernel parameters; rejects actions outside [-1, 1]^4 or not finite.
+    /// The demonstration's release time as a fraction of its duration (a = 0's fraction).
+    pub fn demo_fraction(&self) -> f64 {
+        self.demo_fraction
+    }
+
     pub fn params(&self, a: &[f64; 4]) -> Result<KernelParams> {
         for (i, &x) in a.iter().enumerate() {
             if !x.is_finite() {

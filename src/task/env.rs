@@ -15,7 +15,7 @@ use anyhow::{Context, Result};
 use rand::SeedableRng;
 
 /// Finger opening when released (m): the gripper's full stroke.
-const FINGER_OPEN: f64 = 0.07;
+pub const FINGER_OPEN: f64 = 0.07;
 /// Finger clearance to the object while holding (m): the weld holds, the fingers only frame it.
 const FINGER_CLEARANCE: f64 = 0.003;
 /// Inner face of a finger at zero opening (mjcf/dual_ur5e.xml).
@@ -56,6 +56,10 @@ impl ThrowEnv {
         let sims = (0..ObjectKind::ALL.len()).map(|_| None).collect();
         let held_positions = vec![None; ObjectKind::ALL.len()];
         Ok(Self { cfg: cfg.clone(), mjcf_dir, kernel, action_box, sims, held_positions, episode: None })
+    }
+
+    pub fn config(&self) -> &Config {
+        &self.cfg
     }
 
     pub fn kernel(&self) -> &Kernel {

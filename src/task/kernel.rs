@@ -161,6 +161,13 @@ impl Kernel {
     }
 
     /// The start pose for parameters p.
+    /// The knots of the normalised shape (pan as a 0→1 fraction of its sweep, other joints in
+    /// rad), evenly spaced over the motion; `setpoint` interpolates them (cubic Hermite,
+    /// central-difference tangents, zero at both ends).
+    pub fn knots(&self) -> &[[f64; 6]] {
+        &self.shape
+    }
+
     pub fn start_pose(&self, p: &KernelParams) -> [f64; 6] {
         self.setpoint(p, 0.0).0
     }

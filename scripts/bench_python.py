@@ -1,0 +1,154 @@
+"""The Python binding side by side, in one run (needs the package installed: scripts/bench_python.sh).
+
+  equivalence  the pure-Python MuJoCo loop (scripts/python_throw_loop.py) against the Rust throw on
+               the same seeded scenes and actions: how many outcomes agree
+  overhead     throws/s of safethrow.vector.ThrowVectorEnv from Python against `safethrow bench env`
+               on exactly the same (scene, action) pairs and thread count: the binding's overhead
+  sb3          SB3 SAC (the paper's hyperparameters, 1 update per step) for a fixed number of steps on
+               safethrow.sb3.ThrowVecEnv against the same on the pure-Python loop: wall time each
+
+Prints one JSON object per measurement; --out appends them to a JSONL file.
+"""
+import argparse
+import csv
+import json
+import os
+import pathlib
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+import safethrow
+from safethrow import _native
+from safethrow.vector import ThrowVectorEnv
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "scripts"))
+import python_throw_loop as pyloop  # noqa: E402
+
+CLI = REPO / "target" / "release" / "safethrow"
+
+
+def machine():
+    model = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), platform.processor())
+    return {"cpu": model, "cores": os.cpu_count(), "python": platform.python_version()}
+
+
+def emit(row, out):
+    row = {**row, "machine": machine(), "time": time.strftime("%Y-%m-%dT%H:%M:%S")}
+    print(json.dumps(row), flush=True)
+    if out:
+        with open(out, "a") as f:
+            f.write(json.dumps(row) + "\n")
+
+
+def equivalence(n, obstacles, out):
+    env = safethrow.ThrowEnv("milk", obstacles)
+    loop = pyloop.PyThrow(env._native.throw_setup())
+    rng = np.random.default_rng(2026)
+    agree, reward_diff, pos_diff, mismatches = 0, 0.0, 0.0, []
+    for i in range(n):
+        seed = 70_000 + i
+        env.reset(seed=seed)
+        action = rng.uniform(-1, 1, 4).astype(np.float32)
+        _, r, _, _, info = env.step(action)
+        py = loop.throw(env.scene(), action)
+        same = all(py[k] == info[k] for k in ("success", "landed", "collision", "valid", "end"))
+        agree += same
+        reward_diff = max(reward_diff, abs(py["reward"] - r))
+        pos_diff = max(pos_diff, float(np.max(np.abs(py["final_pos"] - info["final_pos"]))))
+        if not same:
+            mismatches.append({"seed": seed, "action": action.tolist(), "rust": {k: info[k] for k in ("success", "collision", "end")}, "python": {k: py[k] for k in ("success", "collision", "end")}})
+    emit({"bench": "equivalence", "obstacles": obstacles, "throws": n, "outcomes_agree": agree, "max_reward_diff": reward_diff, "max_final_pos_diff_m": pos_diff, "mismatches": mismatches}, out)
+
+
+def overhead(throws, num_envs, threads, obstacles, out):
+    venv = ThrowVectorEnv(num_envs, obstacles=obstacles, threads=threads)
+    steps = throws // num_envs
+    rng = np.random.default_rng(7)
+    actions = rng.uniform(-1, 1, (steps, num_envs, 4)).astype(np.float32)
+    venv.reset(seed=123)
+    venv.step(actions[0])  # warm: every model loaded before the clock starts
+    venv.reset(seed=123)
+    done = []
+    t0 = time.perf_counter()
+    for k in range(steps):
+        _, _, _, _, info = venv.step(actions[k])
+        done.append(info["final_info"]["scene_seed"])
+    py_s = time.perf_counter() - t0
+    seeds = np.concatenate(done)
+    with tempfile.NamedTemporaryFile("w", suffix=".csv", delete=False) as f:
+        w = csv.writer(f)
+        w.writerow(["scene_seed", "a0", "a1", "a2", "a3"])
+        for s, a in zip(seeds, actions.reshape(-1, 4)):
+            w.writerow([int(s)] + [repr(float(x)) for x in a])
+        workload = f.name
+    rust = json.loads(subprocess.run([str(CLI), "bench", "env", "--workers", str(threads), "--obstacles", str(obstacles), "--workload", workload, "--json"], check=True, capture_output=True, text=True).stdout)
+    os.unlink(workload)
+    py_rate = len(seeds) / py_s
+    emit(
+        {
+            "bench": "overhead",
+            "obstacles": obstacles,
+            "throws": int(len(seeds)),
+            "num_envs": num_envs,
+            "threads": threads,
+            "python_vector_env_throws_per_s": py_rate,
+            "rust_bench_env_throws_per_s": rust["throws_per_s"],
+            "overhead": 1.0 - py_rate / rust["throws_per_s"],
+        },
+        out,
+    )
+
+
+def sb3(steps, obstacles, threads, out):
+    import torch
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.logger import Logger
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from safethrow.sb3 import ThrowVecEnv
+
+    torch.set_num_threads(threads)
+    setup = safethrow.ThrowEnv("milk", obstacles)._native.throw_setup()
+    envs = {
+        "safethrow.sb3.ThrowVecEnv": lambda: ThrowVecEnv(1, obstacles=obstacles, threads=1),
+        "pure-Python MuJoCo loop": lambda: DummyVecEnv([lambda: pyloop.PyThrowEnv(setup, obstacles)]),
+    }
+    for name, make in envs.items():
+        venv = make()
+        # configs/sac_epr.json: the paper's SAC; one gradient step per environment step.
+        model = SAC("MlpPolicy", venv, learning_rate=3e-4, buffer_size=50_000, learning_starts=100, batch_size=256, tau=0.005, gamma=0.99, train_freq=1, gradient_steps=1, policy_kwargs=dict(net_arch=[256, 256]), seed=0, device="cpu")
+        model.set_logger(Logger(folder=None, output_formats=[]))
+        t0 = time.perf_counter()
+        model.learn(total_timesteps=steps)
+        wall = time.perf_counter() - t0
+        emit({"bench": "sb3_sac", "env": name, "obstacles": obstacles, "steps": steps, "updates": steps - 100, "torch_threads": threads, "wall_s": wall, "steps_per_s": steps / wall}, out)
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("what", nargs="+", choices=["equivalence", "overhead", "sb3"])
+    p.add_argument("--obstacles", type=int, default=3)
+    p.add_argument("--throws", type=int, default=2000, help="overhead: throws per measurement")
+    p.add_argument("--num-envs", type=int, default=16)
+    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--equivalence-throws", type=int, default=100)
+    p.add_argument("--sb3-steps", type=int, default=2000)
+    p.add_argument("--out", help="append the JSON rows to this file")
+    a = p.parse_args()
+    if "equivalence" in a.what:
+        equivalence(a.equivalence_throws, a.obstacles, a.out)
+    if "overhead" in a.what:
+        for threads in sorted({1, a.threads}):
+            overhead(a.throws, a.num_envs, threads, a.obstacles, a.out)
+    if "sb3" in a.what:
+        sb3(a.sb3_steps, a.obstacles, 1, a.out)
+
+
+if __name__ == "__main__":
+    main()
