@@ -73,13 +73,18 @@ def overhead(throws, num_envs, threads, obstacles, out):
     actions = rng.uniform(-1, 1, (steps, num_envs, 4)).astype(np.float32)
     venv.reset(seed=123)
     venv.step(actions[0])  # warm: every model loaded before the clock starts
-    venv.reset(seed=123)
     done = []
-    t0 = time.perf_counter()
-    for k in range(steps):
-        _, _, _, _, info = venv.step(actions[k])
-        done.append(info["final_info"]["scene_seed"])
-    py_s = time.perf_counter() - t0
+
+    def timed_python():
+        done.clear()
+        venv.reset(seed=123)
+        t0 = time.perf_counter()
+        for k in range(steps):
+            _, _, _, _, info = venv.step(actions[k])
+            done.append(info["final_info"]["scene_seed"])
+        return time.perf_counter() - t0
+
+    timed_python()  # the throws it makes are the workload (the same every time)
     seeds = np.concatenate(done)
     with tempfile.NamedTemporaryFile("w", suffix=".csv", delete=False) as f:
         w = csv.writer(f)
@@ -87,8 +92,12 @@ def overhead(throws, num_envs, threads, obstacles, out):
         for s, a in zip(seeds, actions.reshape(-1, 4)):
             w.writerow([int(s)] + [repr(float(x)) for x in a])
         workload = f.name
-    rust = json.loads(subprocess.run([str(CLI), "bench", "env", "--workers", str(threads), "--obstacles", str(obstacles), "--workload", workload, "--json"], check=True, capture_output=True, text=True).stdout)
+    # The Rust benchmark before and after, so that drift of the machine shows.
+    rust_before = rust_bench(workload, threads, obstacles)
+    py_s = timed_python()
+    rust_after = rust_bench(workload, threads, obstacles)
     os.unlink(workload)
+    rust_rate = 0.5 * (rust_before + rust_after)
     py_rate = len(seeds) / py_s
     emit(
         {
@@ -98,11 +107,17 @@ def overhead(throws, num_envs, threads, obstacles, out):
             "num_envs": num_envs,
             "threads": threads,
             "python_vector_env_throws_per_s": py_rate,
-            "rust_bench_env_throws_per_s": rust["throws_per_s"],
-            "overhead": 1.0 - py_rate / rust["throws_per_s"],
+            "rust_bench_env_throws_per_s": rust_rate,
+            "rust_before_after": [rust_before, rust_after],
+            "overhead": 1.0 - py_rate / rust_rate,
         },
         out,
     )
+
+
+def rust_bench(workload, threads, obstacles):
+    cmd = [str(CLI), "bench", "env", "--workers", str(threads), "--obstacles", str(obstacles), "--workload", workload, "--json"]
+    return json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout)["throws_per_s"]
 
 
 def sb3(steps, obstacles, threads, out):

@@ -1,8 +1,8 @@
 """A safethrow policy in Stable-Baselines3: loads RUN/policy.safetensors into an SB3 actor
 (safethrow.sb3.load_actor states the weight-layout conversion), throws it on the Python
 environment at the held-out scenes `safethrow eval` uses, and compares per scene: the action
-(SB3's deterministic predict against the Rust actor's, to 1e-5) and the outcome (SB3's action
-thrown from Python against the Rust evaluation's). Needs SB3 + torch and the package installed.
+(SB3's deterministic predict against the Rust actor's, to 1e-5) and the outcome (success and
+collision of SB3's action thrown from Python against the Rust evaluation's; the reward too). Needs SB3 + torch and the package installed.
 
   python scripts/policy_in_sb3.py --run results/runs/sac_epr_milk_k3 --obstacles 3 --episodes 100
 """
@@ -57,7 +57,7 @@ def main():
         subprocess.run([str(CLI), "eval", "--run", str(a.run), "--objects", a.object, "--obstacles", str(a.obstacles), "--episodes", str(a.episodes), "--csv", str(pathlib.Path(tmp) / "grid.csv"), "--episodes-csv", str(throws)], check=True, capture_output=True)
         rows = list(csv.DictReader(open(throws)))
 
-    worst, same_outcome, successes_rust, successes_sb3, mismatches = 0.0, 0, 0, 0, []
+    worst, same_outcome, same_reward, reward_diff, successes_rust, successes_sb3, mismatches = 0.0, 0, 0, 0.0, 0, 0, []
     for row in rows:
         obs, _ = env.reset(seed=int(row["scene_seed"]))
         action, _ = model.predict(obs, deterministic=True)
@@ -65,12 +65,16 @@ def main():
         worst = max(worst, float(np.max(np.abs(action - rust))))
         _, reward, _, _, info = env.step(action)
         rust_success, rust_collision = row["success"] == "true", row["collision"] == "true"
-        same = info["success"] == rust_success and info["collision"] == rust_collision and reward == float(row["reward"])
+        same = info["success"] == rust_success and info["collision"] == rust_collision
         same_outcome += same
+        # A failed throw's reward follows where the object stops, which an action ~1e-7 away
+        # moves a little: counted apart from the verdicts.
+        same_reward += reward == float(row["reward"])
+        reward_diff = max(reward_diff, abs(reward - float(row["reward"])))
         successes_rust += rust_success
         successes_sb3 += info["success"]
         if not same:
-            mismatches.append({"scene_seed": int(row["scene_seed"]), "rust_reward": float(row["reward"]), "sb3_reward": reward})
+            mismatches.append({"scene_seed": int(row["scene_seed"]), "rust": [rust_success, rust_collision], "sb3": [info["success"], info["collision"]]})
     result = {
         "run": str(a.run.relative_to(REPO) if a.run.is_absolute() else a.run),
         "algo": spec["algo"],
@@ -81,6 +85,8 @@ def main():
         "max_action_diff": worst,
         "actions_within_1e-5": worst <= 1e-5,
         "same_outcome": same_outcome,
+        "same_reward_bit_for_bit": same_reward,
+        "max_reward_diff": reward_diff,
         "success_rust_eval": successes_rust / len(rows),
         "success_sb3_actor": successes_sb3 / len(rows),
         "mismatches": mismatches,

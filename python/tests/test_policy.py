@@ -52,3 +52,38 @@ def test_bad_policy_files(tmp_path):
     actor = policy_mod.load(RUNS / "sac_epr_milk_k3" / "policy.safetensors")
     with pytest.raises(ValueError, match="reads 31 values"):
         actor(np.zeros(13, np.float32))
+
+
+@pytest.mark.parametrize("run, repr, obstacles", [("sac_epr_milk_k3", "epr", 3), ("td3_epr_milk_k0", "epr", 0), ("sac_pfr15_milk_mixed", "pfr", 1)])
+def test_policy_in_an_sb3_actor_acts_as_the_numpy_actor(run, repr, obstacles):
+    pytest.importorskip("stable_baselines3", reason="Stable-Baselines3 is not installed: pip install stable-baselines3")
+    from stable_baselines3 import SAC, TD3
+
+    from safethrow.sb3 import PfrCnn, load_actor
+
+    path = RUNS / run / "policy.safetensors"
+    spec, _ = policy_mod.read_policy(path)
+    env = safethrow.ThrowEnv("milk", obstacles, repr)
+    kwargs = dict(net_arch=spec["hidden"])
+    if repr == "pfr":
+        kwargs["features_extractor_class"] = PfrCnn
+    algo = SAC if spec["algo"] == "sac" else TD3
+    model = algo("MultiInputPolicy" if repr == "pfr" else "MlpPolicy", env, policy_kwargs=kwargs, device="cpu", seed=0)
+    load_actor(model, path)
+    actor = policy_mod.load(path)
+    for seed in range(5):
+        obs, _ = env.reset(seed=seed)
+        np.testing.assert_allclose(model.predict(obs, deterministic=True)[0], actor(obs), atol=1e-5)
+
+
+def test_sb3_sac_trains_on_the_pfr_vec_env_with_pfrcnn():
+    pytest.importorskip("stable_baselines3", reason="Stable-Baselines3 is not installed: pip install stable-baselines3")
+    from stable_baselines3 import SAC
+
+    from safethrow.sb3 import PfrCnn, ThrowVecEnv
+
+    venv = ThrowVecEnv(2, obstacles="mixed", repr="pfr", grid=10, threads=2)
+    model = SAC("MultiInputPolicy", venv, policy_kwargs=dict(features_extractor_class=PfrCnn, net_arch=[64, 64]), learning_starts=8, batch_size=8, device="cpu", seed=0)
+    model.learn(total_timesteps=24)
+    assert model.num_timesteps == 24 and model.replay_buffer.size() == 12
+    assert isinstance(model.actor.features_extractor, PfrCnn)
