@@ -27,9 +27,6 @@ from safethrow import _native
 from safethrow.vector import ThrowVectorEnv
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "scripts"))
-import python_throw_loop as pyloop  # noqa: E402
-
 CLI = REPO / "target" / "release" / "safethrow"
 
 
@@ -46,9 +43,18 @@ def emit(row, out):
             f.write(json.dumps(row) + "\n")
 
 
+def pyloop():
+    """The pure-Python loop, imported only where used: importing the official bindings loads
+    their own module into the process, which the overhead measurement leaves out."""
+    sys.path.insert(0, str(REPO / "scripts"))
+    import python_throw_loop
+
+    return python_throw_loop
+
+
 def equivalence(n, obstacles, out):
     env = safethrow.ThrowEnv("milk", obstacles)
-    loop = pyloop.PyThrow(env._native.throw_setup())
+    loop = pyloop().PyThrow(env._native.throw_setup())
     rng = np.random.default_rng(2026)
     agree, reward_diff, pos_diff, mismatches = 0, 0.0, 0.0, []
     for i in range(n):
@@ -132,7 +138,7 @@ def sb3(steps, obstacles, threads, out):
     setup = safethrow.ThrowEnv("milk", obstacles)._native.throw_setup()
     envs = {
         "safethrow.sb3.ThrowVecEnv": lambda: ThrowVecEnv(1, obstacles=obstacles, threads=1),
-        "pure-Python MuJoCo loop": lambda: DummyVecEnv([lambda: pyloop.PyThrowEnv(setup, obstacles)]),
+        "pure-Python MuJoCo loop": lambda: DummyVecEnv([lambda: pyloop().PyThrowEnv(setup, obstacles)]),
     }
     for name, make in envs.items():
         venv = make()

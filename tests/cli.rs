@@ -181,3 +181,17 @@ fn sweep_plan_lists_table_one_and_refuses_bad_sweeps() {
     assert_fails_naming(&["sweep", "plan", bad.to_str().unwrap()], "episode");
     assert_fails_naming(&["sweep", "plan", "configs/sweeps/nope.json"], "cannot read sweep");
 }
+
+#[test]
+fn sweep_emit_slurm_writes_the_array_for_table_one_and_refuses_bad_input() {
+    let dir = tmp("slurm_emit");
+    let out = safethrow(&["sweep", "emit", "slurm", "configs/sweeps/table1.json", "--dir", dir.to_str().unwrap(), "--partition", "cpu", "--max-parallel", "8"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let array = std::fs::read_to_string(dir.join("array.sbatch")).unwrap();
+    assert!(array.contains("#SBATCH --array=0-40%8"), "{array}");
+    let tsv = std::fs::read_to_string(dir.join("cells.tsv")).unwrap();
+    assert_eq!(tsv.lines().count(), 42, "a header and 41 cells");
+    assert!(tsv.contains("\ttd3-pfr15-kmixed-milk-s0\t"));
+    assert_fails_naming(&["sweep", "emit", "slurm", "configs/sweeps/nope.json"], "cannot read sweep");
+    assert_fails_naming(&["sweep", "emit", "slurm", "configs/sweeps/table1.json", "--dir", dir.to_str().unwrap(), "--time", "soon"], "not a SLURM time");
+}

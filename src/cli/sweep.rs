@@ -36,6 +36,12 @@ pub enum What {
         #[arg(long)]
         eval_workers: Option<usize>,
     },
+    /// Scripts that run the sweep elsewhere: `slurm` writes a job array (one task per cell) and
+    /// a collect job that waits for it.
+    Emit {
+        #[command(subcommand)]
+        target: EmitTarget,
+    },
     /// The sweep's cells: id, status (pending / training at step N / done / stale) and an
     /// estimated wall time from measured rates.
     Plan {
@@ -45,8 +51,50 @@ pub enum What {
     },
 }
 
+#[derive(clap::Subcommand, Debug)]
+pub enum EmitTarget {
+    /// An sbatch job array (`--array`, one task per cell, `--requeue`, a log per task), the
+    /// frozen index → cell list beside it, a collect job (afterany) and submit.sh.
+    Slurm {
+        sweep: PathBuf,
+        #[arg(long)]
+        partition: Option<String>,
+        /// Wall-time limit per task (sbatch's --time).
+        #[arg(long, default_value = "01:30:00")]
+        time: String,
+        /// At most this many tasks at once.
+        #[arg(long)]
+        max_parallel: Option<usize>,
+        /// Where to write the scripts (default: the sweep's folder/slurm).
+        #[arg(long)]
+        dir: Option<PathBuf>,
+        /// The safethrow binary the tasks run (default: this one).
+        #[arg(long)]
+        binary: Option<PathBuf>,
+    },
+}
+
 pub fn run(_cfg: Config, what: What) -> Result<()> {
     match what {
+        What::Emit { target: EmitTarget::Slurm { sweep, partition, time, max_parallel, dir, binary } } => {
+            let path = Config::locate(&sweep);
+            let spec = SweepSpec::load(&path)?;
+            let binary = match binary {
+                Some(b) => b,
+                None => std::env::current_exe().context("cannot find this binary's path (pass --binary)")?,
+            };
+            let workdir = std::env::current_dir().context("cannot read the current folder")?;
+            let opt = crate::experiments::slurm::SlurmOptions { partition, time, max_parallel, dir, binary, workdir };
+            let e = crate::experiments::slurm::emit(&spec, &path, &opt)?;
+            say!(
+                "sweep {}: {} array tasks ({} CPUs each) written to {}; submit with `bash {}/submit.sh`",
+                spec.name,
+                e.cells,
+                e.cpus_per_task,
+                e.dir.display(),
+                e.dir.display()
+            )
+        }
         What::Collect { sweep, csv, paper } => {
             let spec = SweepSpec::load(&Config::locate(&sweep))?;
             let rows = crate::experiments::sweep::collect(&spec, &crate::experiments::sweep::paper_table(&Config::locate(&paper))?)?;

@@ -7,6 +7,7 @@ pub mod drop;
 pub mod fidelity;
 pub mod oracle;
 pub mod parallel;
+pub mod slurm;
 pub mod stats;
 pub mod sweep;
 pub mod bench_floor;
