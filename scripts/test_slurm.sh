@@ -6,7 +6,8 @@
 #   1. emits a 2-cell sweep (SAC-EPR, milk, 0 obstacles, seeds 0 and 1, --sync, checkpoints
 #      every 400 of 2400 steps) with `safethrow sweep emit slurm` and submits it with submit.sh;
 #   2. once task 0 has written a checkpoint, requeues it (`scontrol requeue`): SLURM kills it
-#      and starts it again, and the cell must continue from its checkpoint;
+#      and starts it again (after the ~2 minutes SLURM holds a requeued job), and the cell must
+#      continue from its checkpoint;
 #   3. waits for the array and the collect job (afterany), and checks: both cells done, task 0
 #      restarted once and its log says "continued from step", collect.csv has both cells' rows;
 # then stops the daemons it started. Its log: results/slurm/test_slurm.log.
@@ -27,7 +28,6 @@ apt-get update -qq
 apt-get install -y -qq slurm-wlm munge >/dev/null
 cargo build --release --quiet
 bin="$root/target/release/safethrow"
-say "$(sinfo --version), $(munged --version 2>&1 | head -1)"
 
 work="$(mktemp -d /tmp/safethrow-slurm.XXXXXX)"
 chmod 755 "$work"
@@ -82,6 +82,7 @@ $node State=UNKNOWN
 PartitionName=debug Nodes=$host Default=YES MaxTime=INFINITE State=UP
 EOF
 export SLURM_CONF="$work/slurm.conf"
+say "$(sinfo --version), $(munged --version 2>&1 | head -1)"
 slurmctld -D -i > "$work/slurmctld.out" 2>&1 & pids+=($!)
 slurmd -D > "$work/slurmd.out" 2>&1 & pids+=($!)
 for _ in $(seq 60); do sinfo -h -o %T 2>/dev/null | grep -q idle && break; sleep 1; done
@@ -134,7 +135,8 @@ csv="$work/sweep/collect.csv"
 [ -f "$csv" ] || { say "collect.csv is missing"; status=1; }
 if [ -f "$csv" ]; then
   head -1 "$csv"
-  rows="$(($(wc -l < "$csv") - 1))"
+  lines="$(wc -l < "$csv")"
+  rows=$((lines - 1))
   say "collect.csv: $rows rows"
   [ "$rows" = 4 ] || { say "expected 4 rows (2 cells x 2 objects)"; status=1; }
 fi
