@@ -57,19 +57,24 @@ def equivalence(n, obstacles, out):
     loop = pyloop().PyThrow(env._native.throw_setup())
     rng = np.random.default_rng(2026)
     agree, reward_diff, pos_diff, mismatches = 0, 0.0, 0.0, []
+    rust_s = py_s = 0.0
     for i in range(n):
         seed = 70_000 + i
-        env.reset(seed=seed)
         action = rng.uniform(-1, 1, 4).astype(np.float32)
+        t0 = time.perf_counter()
+        env.reset(seed=seed)
         _, r, _, _, info = env.step(action)
+        t1 = time.perf_counter()
         py = loop.throw(env.scene(), action)
+        py_s += time.perf_counter() - t1
+        rust_s += t1 - t0
         same = all(py[k] == info[k] for k in ("success", "landed", "collision", "valid", "end"))
         agree += same
         reward_diff = max(reward_diff, abs(py["reward"] - r))
         pos_diff = max(pos_diff, float(np.max(np.abs(py["final_pos"] - info["final_pos"]))))
         if not same:
             mismatches.append({"seed": seed, "action": action.tolist(), "rust": {k: info[k] for k in ("success", "collision", "end")}, "python": {k: py[k] for k in ("success", "collision", "end")}})
-    emit({"bench": "equivalence", "obstacles": obstacles, "throws": n, "outcomes_agree": agree, "max_reward_diff": reward_diff, "max_final_pos_diff_m": pos_diff, "mismatches": mismatches}, out)
+    emit({"bench": "equivalence", "obstacles": obstacles, "throws": n, "outcomes_agree": agree, "max_reward_diff": reward_diff, "max_final_pos_diff_m": pos_diff, "rust_env_throws_per_s": n / rust_s, "python_loop_throws_per_s": n / py_s, "mismatches": mismatches}, out)
 
 
 def overhead(throws, num_envs, threads, obstacles, out):
