@@ -52,6 +52,10 @@ fn a_killed_sweep_continues_to_the_same_result() {
     for c in cells {
         assert!(clean.join("out").join(c).join("evaluation.csv").exists(), "{c} not done");
     }
+    // After each cell, the whole sweep's bar and the time left.
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("sweep tiny [############------------] 1/2 cells done, ~"), "{stdout}");
+    assert!(stdout.contains("sweep tiny [########################] 2/2 cells done, ~0:00:00 left"), "{stdout}");
 
     let killed = root("killed");
     let sweep = write_sweep(&killed, 160);

@@ -74,6 +74,22 @@ pub enum EmitTarget {
     },
 }
 
+/// The whole sweep's progress: a bar over its cells, how many are done, and the estimated time
+/// left from the rates its own cells measured (`sweep plan`'s estimate).
+fn overall_progress(spec: &SweepSpec) -> Result<String> {
+    let p = plan(spec, Rates::default())?;
+    let done = p.cells.iter().filter(|c| c.status == CellStatus::Done).count();
+    let total = p.cells.len();
+    let filled = (24 * done).checked_div(total).unwrap_or(24);
+    Ok(format!(
+        "sweep {} [{}{}] {done}/{total} cells done, ~{} left",
+        spec.name,
+        "#".repeat(filled),
+        "-".repeat(24 - filled),
+        crate::pipeline::progress_bar::hms(p.remaining_s)
+    ))
+}
+
 pub fn run(_cfg: Config, what: What) -> Result<()> {
     match what {
         What::Emit { target: EmitTarget::Slurm { sweep, partition, time, max_parallel, dir, binary } } => {
@@ -140,7 +156,8 @@ pub fn run(_cfg: Config, what: What) -> Result<()> {
                 finished += 1;
                 let cells: Vec<String> = f.evaluation.iter().map(|e| format!("{} K{} {:.3}", e.object, e.obstacles, e.success_rate)).collect();
                 let from = if f.continued_from > 0 { format!(" (continued from step {})", f.continued_from) } else { String::new() };
-                say!("[{finished}/{total} this run] {} done in {:.0} s{from}: {}", f.cell.id, f.seconds, cells.join(", "))
+                say!("[{finished}/{total} this run] {} done in {:.0} s{from}: {}", f.cell.id, f.seconds, cells.join(", "))?;
+                say!("{}", overall_progress(&spec)?)
             })?;
             let p = plan(&spec, Rates::default())?;
             let left = p.cells.iter().filter(|c| c.status != CellStatus::Done).count();

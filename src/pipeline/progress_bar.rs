@@ -24,7 +24,7 @@ pub fn show(row: &ProgressRow, total: u64, eval: Option<&EvalSummary>) {
     }
 }
 
-fn hms(s: f64) -> String {
+pub fn hms(s: f64) -> String {
     let s = s.max(0.0).round() as u64;
     format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
 }
