@@ -100,6 +100,17 @@ fn a_killed_sweep_continues_to_the_same_result() {
     assert_eq!(&rows[0][col("paper_success")], "0.95", "SAC, EPR, milk, 0 obstacles in the paper's Table I");
     assert_eq!(&rows[0][col("grid")], "", "EPR has no grid");
     assert_eq!(&rows[0][col("test_seed")], "700000000");
+    // The Table I report from that CSV: both seeds' mean beside the paper's 0.95.
+    let report = killed.join("table1");
+    let out = bin().args(["report", "table1", "--csv", csv_path.to_str().unwrap(), "--out", report.to_str().unwrap()]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let md = std::fs::read_to_string(report.join("table1.md")).unwrap();
+    let s: Vec<f64> = rows.iter().map(|r| r[col("success_rate")].parse().unwrap()).collect();
+    let (lo, hi) = (s[0].min(s[1]), s[0].max(s[1]));
+    let diff = format!("{:+.2}", (s[0] + s[1]) / 2.0 - 0.95).replace("-0.00", "+0.00");
+    let entry = format!("| SAC | 0 | {:.2} [{lo:.2}–{hi:.2}] · 0.95 ({diff}) |", (s[0] + s[1]) / 2.0);
+    assert!(md.contains(&entry), "{entry} not in\n{md}");
+    assert!(report.join("table1.png").exists() && report.join("table1.csv").exists());
     // A second run finds everything done and trains nothing.
     let again = run(&sweep);
     assert!(String::from_utf8_lossy(&again.stdout).contains("2 of 2 cells done"), "{}", String::from_utf8_lossy(&again.stdout));

@@ -7,6 +7,7 @@ mod eval;
 mod oracle;
 mod plot;
 mod render;
+mod report;
 mod sweep;
 mod train;
 
@@ -57,6 +58,11 @@ enum Command {
         #[command(subcommand)]
         what: sweep::What,
     },
+    /// The paper's tables from collected sweep results.
+    Report {
+        #[command(subcommand)]
+        what: report::What,
+    },
     /// Draw a run's learning curve (training and evaluation success, reward) as a PNG.
     Plot(plot::Args),
     /// Print the resolved configuration (file + defaults) as JSON.
@@ -86,6 +92,7 @@ pub fn run() -> Result<()> {
         Command::Eval(a) => eval::run(cfg, a),
         Command::Plot(a) => plot::run(cfg, a),
         Command::Sweep { what } => sweep::run(cfg, what),
+        Command::Report { what } => report::run(cfg, what),
         Command::Config => print_json(&cfg),
     }
 }

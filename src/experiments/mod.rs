@@ -10,5 +10,6 @@ pub mod parallel;
 pub mod slurm;
 pub mod stats;
 pub mod sweep;
+pub mod table1;
 pub mod bench_floor;
 pub mod bench_learner;
