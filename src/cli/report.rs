@@ -21,14 +21,41 @@ pub enum What {
         /// Folder of `safethrow oracle --json` outputs named milk_k{K}.json.
         #[arg(long, default_value = "results/oracle")]
         oracle: PathBuf,
+        /// The sweep file: also draw each configuration's validation curve (mean and band over
+        /// seeds) from its cells' eval.csv into OUT/curves/.
+        #[arg(long)]
+        sweep: Option<PathBuf>,
         #[arg(long)]
         out: PathBuf,
     },
 }
 
+/// One PNG per configuration (a cell id without its seed) from the cells' validation curves.
+fn seed_curves(sweep: &std::path::Path, out: &std::path::Path) -> Result<usize> {
+    use crate::pipeline::run_log::{EVAL, EvalRow, read_csv};
+    let spec = crate::experiments::sweep::SweepSpec::load(&Config::locate(sweep))?;
+    let folder = Config::locate(&spec.out);
+    let mut groups: std::collections::BTreeMap<String, Vec<Vec<EvalRow>>> = std::collections::BTreeMap::new();
+    for cell in spec.cells() {
+        let config = cell.id.rsplit_once("-s").map_or(cell.id.clone(), |(head, _)| head.to_string());
+        if let Ok(rows) = read_csv::<EvalRow>(&folder.join(&cell.id).join(EVAL))
+            && !rows.is_empty()
+        {
+            groups.entry(config).or_default().push(rows);
+        }
+    }
+    let dir = out.join("curves");
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    for (config, seeds) in &groups {
+        let title = format!("{config}  validation success");
+        crate::report::learning_curve::plot_seed_band(seeds, &title, &dir.join(format!("{config}.png"))).with_context(|| format!("curves of {config}"))?;
+    }
+    Ok(groups.len())
+}
+
 pub fn run(_cfg: Config, what: What) -> Result<()> {
     match what {
-        What::Table1 { csv, paper, baseline, oracle, out } => {
+        What::Table1 { csv, paper, baseline, oracle, sweep, out } => {
             let rows = table1::read_collected(&csv)?;
             let paper = crate::experiments::sweep::paper_table(&Config::locate(&paper))?;
             let mut t = table1::build(&rows, &paper);
@@ -46,7 +73,12 @@ pub fn run(_cfg: Config, what: What) -> Result<()> {
             table1::write_csv(&t, &out.join("table1.csv"))?;
             crate::report::heatmap::write_table1_png(&t, &out.join("table1.png"))?;
             let filled = t.entries.iter().filter(|e| e.ours.is_some()).count();
-            say!("Table I: {filled} of {} entries from {} rows; table1.md, table1.csv and table1.png in {}", t.entries.len(), rows.len(), out.display())
+            say!("Table I: {filled} of {} entries from {} rows; table1.md, table1.csv and table1.png in {}", t.entries.len(), rows.len(), out.display())?;
+            if let Some(sweep) = sweep {
+                let n = seed_curves(&sweep, &out)?;
+                say!("learning curves of {n} configurations in {}", out.join("curves").display())?;
+            }
+            Ok(())
         }
     }
 }

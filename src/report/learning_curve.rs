@@ -15,62 +15,145 @@ const TRAIN: Rgb = [40, 110, 200];
 const EVAL: Rgb = [210, 50, 40];
 const REWARD: Rgb = [60, 160, 80];
 const GRID: Rgb = [225, 225, 225];
+const BAND: Rgb = [245, 190, 180];
 const INK: Rgb = [30, 30, 30];
+
+/// A success-against-steps plot area: the canvas with its grid, ticks, axes and title drawn,
+/// and the mapping from (steps, value in [0, 1]) to pixels.
+pub struct Axes {
+    pub canvas: Canvas,
+    max_step: f64,
+    pw: f64,
+    ph: f64,
+}
+
+impl Axes {
+    pub fn new(max_step: f64, title: &str) -> Self {
+        let mut c = Canvas::new(W, H, [255, 255, 255]);
+        let (pw, ph) = (W as f64 - LEFT - RIGHT, H as f64 - TOP - BOTTOM);
+        let a = Axes { canvas: Canvas::new(1, 1, [0; 3]), max_step: max_step.max(1.0), pw, ph };
+        for k in 0..=4 {
+            let v = k as f64 / 4.0;
+            c.line((LEFT, a.y(v)), (LEFT + pw, a.y(v)), 1, GRID);
+            let label = format!("{v:.2}");
+            c.text(LEFT as i64 - Canvas::text_width(&label, 2) - 8, a.y(v) as i64 - 7, &label, 2, INK);
+        }
+        let tick = nice_step(a.max_step / 5.0);
+        let mut s = 0.0;
+        while s <= a.max_step + 1e-9 {
+            c.line((a.x(s), TOP), (a.x(s), TOP + ph), 1, GRID);
+            let label = if tick >= 1000.0 { format!("{}k", (s / 1000.0).round()) } else { format!("{s}") };
+            c.text(a.x(s) as i64 - Canvas::text_width(&label, 2) / 2, (TOP + ph) as i64 + 10, &label, 2, INK);
+            s += tick;
+        }
+        c.line((LEFT, TOP), (LEFT, TOP + ph), 2, INK);
+        c.line((LEFT, TOP + ph), (LEFT + pw, TOP + ph), 2, INK);
+        c.text(LEFT as i64 + pw as i64 / 2 - 60, H as i64 - 24, "env steps", 2, INK);
+        c.text(LEFT as i64, 8, title, 2, INK);
+        Axes { canvas: c, ..a }
+    }
+
+    pub fn x(&self, step: f64) -> f64 {
+        LEFT + self.pw * step / self.max_step
+    }
+
+    pub fn y(&self, v: f64) -> f64 {
+        TOP + self.ph * (1.0 - v.clamp(0.0, 1.0))
+    }
+
+    /// A polyline through (step, value) points.
+    pub fn curve(&mut self, pts: &[(f64, f64)], width: i64, colour: Rgb) {
+        for w in pts.windows(2) {
+            let (a, b) = ((self.x(w[0].0), self.y(w[0].1)), (self.x(w[1].0), self.y(w[1].1)));
+            self.canvas.line(a, b, width, colour);
+        }
+    }
+
+    /// Colour swatches with their names along the top.
+    pub fn legend(&mut self, items: &[(&str, Rgb)]) {
+        let mut lx = LEFT as i64;
+        for (name, colour) in items {
+            self.canvas.fill_rect(lx, 36, lx + 16, 44, *colour);
+            self.canvas.text(lx + 22, 32, name, 2, INK);
+            lx += 24 + Canvas::text_width(name, 2) + 20;
+        }
+    }
+}
 
 pub fn plot_learning_curve(progress: &[ProgressRow], eval: &[EvalRow], title: &str, path: &Path) -> Result<()> {
     if progress.is_empty() && eval.is_empty() {
         bail!("nothing to plot: the run has no progress or evaluation rows yet");
     }
     let max_step = progress.iter().map(|r| r.step).chain(eval.iter().map(|r| r.step)).max().unwrap_or(1).max(1) as f64;
-    let mut c = Canvas::new(W, H, [255, 255, 255]);
-    let (pw, ph) = (W as f64 - LEFT - RIGHT, H as f64 - TOP - BOTTOM);
-    let x_of = |s: f64| LEFT + pw * s / max_step;
-    let y_of = |v: f64| TOP + ph * (1.0 - v.clamp(0.0, 1.0));
-
-    for k in 0..=4 {
-        let v = k as f64 / 4.0;
-        c.line((LEFT, y_of(v)), (LEFT + pw, y_of(v)), 1, GRID);
-        let label = format!("{v:.2}");
-        c.text(LEFT as i64 - Canvas::text_width(&label, 2) - 8, y_of(v) as i64 - 7, &label, 2, INK);
-    }
-    let tick = nice_step(max_step / 5.0);
-    let mut s = 0.0;
-    while s <= max_step + 1e-9 {
-        c.line((x_of(s), TOP), (x_of(s), TOP + ph), 1, GRID);
-        let label = if tick >= 1000.0 { format!("{}k", (s / 1000.0).round()) } else { format!("{s}") };
-        c.text(x_of(s) as i64 - Canvas::text_width(&label, 2) / 2, (TOP + ph) as i64 + 10, &label, 2, INK);
-        s += tick;
-    }
-    c.line((LEFT, TOP), (LEFT, TOP + ph), 2, INK);
-    c.line((LEFT, TOP + ph), (LEFT + pw, TOP + ph), 2, INK);
-    c.text(LEFT as i64 + pw as i64 / 2 - 60, H as i64 - 24, "env steps", 2, INK);
-    c.text(LEFT as i64, 8, title, 2, INK);
-
-    let curve = |c: &mut Canvas, pts: Vec<(f64, f64)>, colour: Rgb| {
-        for w in pts.windows(2) {
-            c.line((x_of(w[0].0), y_of(w[0].1)), (x_of(w[1].0), y_of(w[1].1)), 2, colour);
-        }
-    };
-    curve(&mut c, progress.iter().map(|r| (r.step as f64, r.mean_reward)).collect(), REWARD);
-    curve(&mut c, progress.iter().map(|r| (r.step as f64, r.success_rate)).collect(), TRAIN);
-    curve(&mut c, eval.iter().map(|r| (r.step as f64, r.success_rate)).collect(), EVAL);
+    let mut a = Axes::new(max_step, title);
+    a.curve(&progress.iter().map(|r| (r.step as f64, r.mean_reward)).collect::<Vec<_>>(), 2, REWARD);
+    a.curve(&progress.iter().map(|r| (r.step as f64, r.success_rate)).collect::<Vec<_>>(), 2, TRAIN);
+    a.curve(&eval.iter().map(|r| (r.step as f64, r.success_rate)).collect::<Vec<_>>(), 2, EVAL);
     for r in eval {
-        let x = x_of(r.step as f64) as i64;
-        c.line((x as f64, y_of(r.ci95_lo)), (x as f64, y_of(r.ci95_hi)), 2, EVAL);
-        c.fill_rect(x - 3, y_of(r.success_rate) as i64 - 3, x + 3, y_of(r.success_rate) as i64 + 3, EVAL);
+        let x = a.x(r.step as f64);
+        let (lo, hi, mid) = (a.y(r.ci95_lo), a.y(r.ci95_hi), a.y(r.success_rate) as i64);
+        a.canvas.line((x, lo), (x, hi), 2, EVAL);
+        a.canvas.fill_rect(x as i64 - 3, mid - 3, x as i64 + 3, mid + 3, EVAL);
     }
+    a.legend(&[("train success", TRAIN), ("eval success 95 ci", EVAL), ("mean reward", REWARD)]);
+    a.canvas.save_png(path)
+}
 
-    let mut lx = LEFT as i64;
-    for (name, colour) in [("train success", TRAIN), ("eval success 95 ci", EVAL), ("mean reward", REWARD)] {
-        c.fill_rect(lx, 36, lx + 16, 44, colour);
-        c.text(lx + 22, 32, name, 2, INK);
-        lx += 24 + Canvas::text_width(name, 2) + 20;
+/// Validation success of several seeds of one configuration: the mean over seeds at each
+/// evaluation step they share, and the band between the lowest and the highest seed.
+pub fn plot_seed_band(seeds: &[Vec<EvalRow>], title: &str, path: &Path) -> Result<()> {
+    let Some(first) = seeds.first() else { bail!("no seeds to plot") };
+    let steps: Vec<u64> = first.iter().map(|r| r.step).filter(|s| seeds.iter().all(|rows| rows.iter().any(|r| r.step == *s))).collect();
+    if steps.is_empty() {
+        bail!("the seeds share no evaluation step");
     }
-    c.save_png(path)
+    let at = |rows: &Vec<EvalRow>, s: u64| rows.iter().find(|r| r.step == s).map_or(f64::NAN, |r| r.success_rate);
+    let band: Vec<(f64, f64, f64, f64)> = steps
+        .iter()
+        .map(|&s| {
+            let v: Vec<f64> = seeds.iter().map(|rows| at(rows, s)).collect();
+            let mean = v.iter().sum::<f64>() / v.len() as f64;
+            (s as f64, mean, v.iter().cloned().fold(f64::INFINITY, f64::min), v.iter().cloned().fold(f64::NEG_INFINITY, f64::max))
+        })
+        .collect();
+    let mut a = Axes::new(band.last().map_or(1.0, |b| b.0), title);
+    // The band: a vertical stroke per pixel column, interpolated between evaluation steps.
+    for w in band.windows(2) {
+        let (x0, x1) = (a.x(w[0].0), a.x(w[1].0));
+        let mut x = x0;
+        while x <= x1 {
+            let t = if x1 > x0 { (x - x0) / (x1 - x0) } else { 0.0 };
+            let (lo, hi) = (w[0].2 + t * (w[1].2 - w[0].2), w[0].3 + t * (w[1].3 - w[0].3));
+            a.canvas.line((x, a.y(lo)), (x, a.y(hi)), 1, BAND);
+            x += 1.0;
+        }
+    }
+    a.curve(&band.iter().map(|b| (b.0, b.1)).collect::<Vec<_>>(), 3, EVAL);
+    a.legend(&[(&format!("mean of {} seeds", seeds.len()), EVAL), ("lowest to highest seed", BAND)]);
+    a.canvas.save_png(path)
 }
 
 /// 1, 2 or 5 times a power of ten, at least `raw`.
 fn nice_step(raw: f64) -> f64 {
     let p = 10f64.powf(raw.max(1.0).log10().floor());
     [1.0, 2.0, 5.0, 10.0].iter().map(|m| m * p).find(|&s| s >= raw).unwrap_or(10.0 * p)
+}
+
+#[cfg(test)]
+mod seed_band_tests {
+    use super::*;
+
+    fn rows(steps: &[u64], v: f64) -> Vec<EvalRow> {
+        steps.iter().map(|&step| EvalRow { step, wall_s: 0.0, episodes: 10, success_rate: v, ci95_lo: 0.0, ci95_hi: 1.0, collision_rate: 0.0, mean_reward: v }).collect()
+    }
+
+    #[test]
+    fn seeds_are_drawn_over_the_steps_they_share() {
+        let path = std::env::temp_dir().join(format!("safethrow-band-{}.png", std::process::id()));
+        plot_seed_band(&[rows(&[100, 200], 0.2), rows(&[100, 200, 300], 0.6)], "t", &path).unwrap();
+        assert!(std::fs::metadata(&path).unwrap().len() > 0);
+        let err = plot_seed_band(&[rows(&[100], 0.2), rows(&[200], 0.6)], "t", &path).unwrap_err().to_string();
+        assert!(err.contains("share no evaluation step"), "{err}");
+        std::fs::remove_file(&path).ok();
+    }
 }
