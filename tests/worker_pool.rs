@@ -37,7 +37,7 @@ impl Task for Flaky {
         let mut r = self.bandit.step(action)?;
         if self.invalid_every > 0 && self.scene.is_multiple_of(self.invalid_every) {
             // An invalid throw's score means nothing: make it one that would show if counted.
-            r = StepResult { reward: 1.0, success: true, collision: true, valid: false };
+            r = StepResult { reward: 1.0, success: true, collision: true, valid: false, failure: None };
         }
         Ok(r)
     }

@@ -86,6 +86,10 @@ pub fn run(_cfg: Config, args: Args) -> Result<()> {
             c.collision_rate,
             c.mean_reward
         )?;
+        let causes: Vec<String> = c.failures.iter().filter(|(_, n)| **n > 0).map(|(k, n)| format!("{} {n}", k.replace('_', " "))).collect();
+        if !causes.is_empty() {
+            say!("    failed: {}", causes.join(", "))?;
+        }
     }
     say!("written to {}", csv_path.display())
 }

@@ -128,7 +128,7 @@ pub fn run(cfg: Config, args: Args) -> Result<()> {
         say!("interrupted at step {}: checkpoint written to {}; continue with `safethrow train --resume {}`", trainer.env_steps, dir.join(CHECKPOINT).display(), dir.display())?;
         return Ok(());
     }
-    let e = trainer.last_eval.context("the run ended without an evaluation")?;
+    let e = trainer.last_eval.clone().context("the run ended without an evaluation")?;
     say!(
         "{} {} {} obstacles={}: evaluation success {:.3} [{:.3}, {:.3}], collision {:.3}, reward {:.3} over {} held-out scenes at step {} ({:.0} s); policy in {}",
         cfg.learner.algo.name(),

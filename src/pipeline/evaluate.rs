@@ -6,9 +6,11 @@ use crate::experiments::stats::wilson95;
 use crate::learning::policy::{Explore, Policy};
 use anyhow::Result;
 use rand::SeedableRng;
+use crate::task::failure::Failure;
 use serde::Serialize;
+use std::collections::BTreeMap;
 
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct EvalSummary {
     pub episodes: usize,
     pub success_rate: f64,
@@ -17,6 +19,8 @@ pub struct EvalSummary {
     pub mean_reward: f64,
     /// Throws the simulator could not score (counted as failures).
     pub invalid: usize,
+    /// Failed throws per cause (`task::failure`), every cause listed.
+    pub failures: BTreeMap<&'static str, usize>,
 }
 
 pub fn evaluate<T: Task>(
@@ -87,6 +91,7 @@ pub fn summarize(episodes: &[Episode]) -> EvalSummary {
         ci95: wilson95(successes, n),
         collision_rate: results.clone().filter(|r| r.collision).count() as f64 / n.max(1) as f64,
         mean_reward: results.clone().map(|r| if r.valid { r.reward } else { 0.0 }).sum::<f64>() / n.max(1) as f64,
-        invalid: results.filter(|r| !r.valid).count(),
+        invalid: results.clone().filter(|r| !r.valid).count(),
+        failures: Failure::ALL.iter().map(|&f| (f.name(), results.clone().filter(|r| r.failure == Some(f)).count())).collect(),
     }
 }

@@ -94,6 +94,8 @@ pub struct GridCell {
     pub ci95: [f64; 2],
     pub collision_rate: f64,
     pub mean_reward: f64,
+    /// Failed throws per cause (short, long, hit an obstacle in flight, …).
+    pub failures: std::collections::BTreeMap<&'static str, usize>,
     /// Every throw behind the rates (not in the grid CSV; `eval --episodes-csv` writes them).
     #[serde(skip)]
     pub throws: Vec<Episode>,
@@ -133,6 +135,7 @@ pub fn evaluate_grid(dir: &Path, cells: &[(ObjectKind, usize)], episodes: usize,
             ci95: e.ci95,
             collision_rate: e.collision_rate,
             mean_reward: e.mean_reward,
+            failures: e.failures,
             throws,
         });
     }
@@ -166,6 +169,7 @@ pub fn read_grid_csv(path: &Path) -> Result<Vec<GridCell>> {
                 ci95: [g.ci95_lo, g.ci95_hi],
                 collision_rate: g.collision_rate,
                 mean_reward: g.mean_reward,
+                failures: Default::default(),
                 throws: Vec::new(),
             })
         })
@@ -196,9 +200,13 @@ pub fn write_throws_csv(path: &Path, cells: &[GridCell]) -> Result<()> {
 pub fn write_grid_csv(path: &Path, cells: &[GridCell]) -> Result<()> {
     replace_atomically(path, |tmp| {
         let mut w = csv::Writer::from_path(tmp)?;
-        w.write_record(["object", "obstacles", "episodes", "success_rate", "ci95_lo", "ci95_hi", "collision_rate", "mean_reward"])?;
+        // Then one column per failure cause: how many of the cell's throws failed that way.
+        let causes = crate::task::failure::Failure::ALL.map(|f| f.name());
+        let mut header: Vec<String> = ["object", "obstacles", "episodes", "success_rate", "ci95_lo", "ci95_hi", "collision_rate", "mean_reward"].map(String::from).to_vec();
+        header.extend(causes.iter().map(|c| format!("failed_{c}")));
+        w.write_record(&header)?;
         for c in cells {
-            w.write_record([
+            let mut rec = vec![
                 c.object.name().to_string(),
                 c.obstacles.to_string(),
                 c.episodes.to_string(),
@@ -207,7 +215,9 @@ pub fn write_grid_csv(path: &Path, cells: &[GridCell]) -> Result<()> {
                 format!("{:.4}", c.ci95[1]),
                 format!("{:.4}", c.collision_rate),
                 format!("{:.4}", c.mean_reward),
-            ])?;
+            ];
+            rec.extend(causes.iter().map(|k| c.failures.get(k).map_or(String::new(), |n| n.to_string())));
+            w.write_record(&rec)?;
         }
         Ok(w.flush()?)
     })

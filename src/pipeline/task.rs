@@ -7,6 +7,7 @@ use crate::learning::nets::InputSpec;
 use crate::task::env::ThrowEnv;
 use crate::task::objects::ObjectKind;
 use crate::task::observation;
+use crate::task::failure::{Failure, classify};
 use crate::task::outcome::ThrowOutcome;
 use anyhow::{Result, bail};
 use rand::{Rng, SeedableRng};
@@ -19,6 +20,8 @@ pub struct StepResult {
     pub collision: bool,
     /// False when the simulator could not score the throw (a MuJoCo warning): never learned from.
     pub valid: bool,
+    /// Why it failed (None for a success, and for tasks that do not say).
+    pub failure: Option<Failure>,
 }
 
 pub trait Task {
@@ -134,7 +137,8 @@ impl Task for ThrowTask {
 
     fn step(&mut self, action: &[f32]) -> Result<StepResult> {
         let o = self.throw(action)?;
-        Ok(StepResult { reward: o.reward, success: o.success, collision: o.collision, valid: o.valid })
+        let failure = classify(&o, self.env.scene()?);
+        Ok(StepResult { reward: o.reward, success: o.success, collision: o.collision, valid: o.valid, failure })
     }
 }
 
@@ -182,6 +186,6 @@ impl Task for QuadraticBandit {
     fn step(&mut self, action: &[f32]) -> Result<StepResult> {
         let err: f64 = self.optimum().iter().zip(action).map(|(o, &a)| (o - a as f64).powi(2)).sum();
         let reward = 1.0 - err;
-        Ok(StepResult { reward, success: reward > 0.98, collision: false, valid: true })
+        Ok(StepResult { reward, success: reward > 0.98, collision: false, valid: true, failure: None })
     }
 }

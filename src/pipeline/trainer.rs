@@ -283,7 +283,7 @@ impl Trainer {
         if let Some(log) = self.log.as_mut() {
             log.eval(&row)?;
         }
-        self.last_eval = Some(e);
+        self.last_eval = Some(e.clone());
         Ok(e)
     }
 

@@ -3,6 +3,7 @@
 pub mod action_box;
 pub mod demo;
 pub mod env;
+pub mod failure;
 pub mod impact;
 pub mod kernel;
 pub mod objects;
