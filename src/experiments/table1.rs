@@ -15,15 +15,14 @@ pub const OBJECTS: [&str; 4] = ["milk", "banana", "coke_can", "sneaker"];
 pub const REPRS: [&str; 2] = ["epr", "pfr"];
 
 /// The columns of a `sweep collect` row this report reads.
-#[derive(Debug, Clone, Deserialize)]
-struct CollectedRow {
-    algorithm: String,
-    representation: String,
-    object: String,
-    obstacles: usize,
-    seed: u64,
-    steps: u64,
-    success_rate: f64,
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct CollectedRow {
+    pub algorithm: String,
+    pub representation: String,
+    pub object: String,
+    pub obstacles: usize,
+    pub steps: u64,
+    pub success_rate: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -44,6 +43,12 @@ pub struct Entry {
     pub paper: Option<f64>,
 }
 
+impl Table1 {
+    pub fn entry(&self, algorithm: &str, obstacles: usize, object: &str, representation: &str) -> Option<&Entry> {
+        self.entries.iter().find(|e| e.algorithm == algorithm && e.obstacles == obstacles && e.object == object && e.representation == representation)
+    }
+}
+
 impl Entry {
     pub fn diff(&self) -> Option<f64> {
         Some(self.ours?.mean - self.paper?)
@@ -61,14 +66,11 @@ pub struct Table1 {
     pub oracle: BTreeMap<usize, f64>,
 }
 
-pub fn read_collected(path: &Path) -> Result<Vec<(String, String, String, usize, u64, u64, f64)>> {
+pub fn read_collected(path: &Path) -> Result<Vec<CollectedRow>> {
     let mut r = csv::Reader::from_path(path).with_context(|| format!("cannot read {}", path.display()))?;
     let rows = r
         .deserialize::<CollectedRow>()
-        .map(|row| {
-            let x = row.map_err(|e| anyhow::anyhow!("{} is not a `sweep collect` CSV: {e}", path.display()))?;
-            Ok((x.algorithm, x.representation, x.object, x.obstacles, x.seed, x.steps, x.success_rate))
-        })
+        .map(|row| row.map_err(|e| anyhow::anyhow!("{} is not a `sweep collect` CSV: {e}", path.display())))
         .collect::<Result<Vec<_>>>()?;
     if rows.is_empty() {
         bail!("{} has no rows: run `safethrow sweep collect` after some cells are done", path.display());
@@ -77,14 +79,14 @@ pub fn read_collected(path: &Path) -> Result<Vec<(String, String, String, usize,
 }
 
 /// The table from collected rows and the paper's numbers ((algorithm, count, object, repr) → success).
-pub fn build(rows: &[(String, String, String, usize, u64, u64, f64)], paper: &BTreeMap<(String, usize, String, String), f64>) -> Table1 {
+pub fn build(rows: &[CollectedRow], paper: &BTreeMap<(String, usize, String, String), f64>) -> Table1 {
     let mut by_key: BTreeMap<(String, usize, String, String), Vec<f64>> = BTreeMap::new();
     let mut steps: BTreeMap<String, Vec<u64>> = BTreeMap::new();
-    for (algo, repr, object, k, _seed, st, success) in rows {
-        by_key.entry((algo.clone(), *k, object.clone(), repr.clone())).or_default().push(*success);
-        let s = steps.entry(repr.clone()).or_default();
-        if !s.contains(st) {
-            s.push(*st);
+    for r in rows {
+        by_key.entry((r.algorithm.clone(), r.obstacles, r.object.clone(), r.representation.clone())).or_default().push(r.success_rate);
+        let s = steps.entry(r.representation.clone()).or_default();
+        if !s.contains(&r.steps) {
+            s.push(r.steps);
         }
     }
     let mut entries = Vec::new();
@@ -185,8 +187,7 @@ pub fn markdown(t: &Table1) -> String {
             let mut line = format!("| {} | {k} |", algorithm.to_uppercase());
             for object in OBJECTS {
                 for repr in REPRS {
-                    let e = t.entries.iter().find(|e| e.algorithm == algorithm && e.obstacles == k && e.object == object && e.representation == repr);
-                    let _ = write!(line, " {} |", e.map_or("—".to_string(), cell_text));
+                    let _ = write!(line, " {} |", t.entry(algorithm, k, object, repr).map_or("—".to_string(), cell_text));
                 }
             }
             let opt = |m: &BTreeMap<usize, f64>| m.get(&k).map_or("—".to_string(), |v| format!("{v:.2}"));
@@ -226,18 +227,18 @@ pub fn write_csv(t: &Table1, path: &Path) -> Result<()> {
 mod tests {
     use super::*;
 
-    fn row(algo: &str, repr: &str, object: &str, k: usize, seed: u64, s: f64) -> (String, String, String, usize, u64, u64, f64) {
-        (algo.into(), repr.into(), object.into(), k, seed, 30_000, s)
+    fn row(algo: &str, repr: &str, object: &str, k: usize, s: f64) -> CollectedRow {
+        CollectedRow { algorithm: algo.into(), representation: repr.into(), object: object.into(), obstacles: k, steps: 30_000, success_rate: s }
     }
 
     #[test]
     fn entries_average_seeds_and_sit_beside_the_paper() {
-        let rows = vec![row("sac", "epr", "milk", 3, 0, 0.90), row("sac", "epr", "milk", 3, 1, 0.96), row("td3", "pfr", "banana", 5, 0, 0.5)];
+        let rows = vec![row("sac", "epr", "milk", 3, 0.90), row("sac", "epr", "milk", 3, 0.96), row("td3", "pfr", "banana", 5, 0.5)];
         let mut paper = BTreeMap::new();
         paper.insert(("sac".to_string(), 3, "milk".to_string(), "epr".to_string()), 0.93);
         let t = build(&rows, &paper);
         assert_eq!(t.entries.len(), 3 * 4 * 4 * 2, "the paper's 96 cells");
-        let e = t.entries.iter().find(|e| e.algorithm == "sac" && e.obstacles == 3 && e.object == "milk" && e.representation == "epr").unwrap();
+        let e = t.entry("sac", 3, "milk", "epr").unwrap();
         let o = e.ours.unwrap();
         assert!((o.mean - 0.93).abs() < 1e-12 && o.min == 0.90 && o.max == 0.96 && o.seeds == 2);
         assert!(e.diff().unwrap().abs() < 1e-12);

@@ -40,8 +40,7 @@ pub fn write_table1_png(t: &Table1, path: &Path) -> Result<()> {
             for (j, object) in OBJECTS.iter().enumerate() {
                 for (r, repr) in REPRS.iter().enumerate() {
                     let x = LEFT + (j * REPRS.len() + r) as i64 * CELL_W;
-                    let e = t.entries.iter().find(|e| e.algorithm == *algo && e.obstacles == *k && e.object == *object && e.representation == *repr);
-                    let d = e.and_then(|e| e.diff());
+                    let d = t.entry(algo, *k, object, repr).and_then(|e| e.diff());
                     c.fill_rect(x + 1, y + 1, x + CELL_W - 2, y + CELL_H - 2, colour(d));
                     if let Some(d) = d {
                         let text = format!("{d:.2}");
