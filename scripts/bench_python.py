@@ -23,7 +23,6 @@ import time
 import numpy as np
 
 import safethrow
-from safethrow import _native
 from safethrow.vector import ThrowVectorEnv
 
 REPO = pathlib.Path(__file__).resolve().parents[1]

@@ -15,7 +15,6 @@ import pathlib
 import sys
 import time
 
-import gymnasium as gym
 import numpy as np
 import stable_baselines3
 import torch

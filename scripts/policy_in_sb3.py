@@ -19,21 +19,10 @@ import torch
 
 import safethrow
 from safethrow.policy import read_policy
-from safethrow.sb3 import PfrCnn, load_actor
+from safethrow.sb3 import model_for
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 CLI = REPO / "target" / "release" / "safethrow"
-
-
-def sb3_model(spec, env):
-    from stable_baselines3 import DDPG, SAC, TD3
-
-    algo = {"sac": SAC, "td3": TD3, "ddpg": DDPG}[spec["algo"]]
-    kwargs = dict(net_arch=list(spec["hidden"]))
-    policy = "MlpPolicy"
-    if spec["input"]["kind"] == "grid":
-        policy, kwargs["features_extractor_class"] = "MultiInputPolicy", PfrCnn
-    return algo(policy, env, policy_kwargs=kwargs, learning_starts=0, device="cpu", seed=0)
 
 
 def main():
@@ -49,8 +38,7 @@ def main():
     repr_ = "pfr" if spec["input"]["kind"] == "grid" else "epr"
     grid = spec["input"].get("side")
     env = safethrow.ThrowEnv(a.object, a.obstacles, repr_, grid)
-    model = sb3_model(spec, env)
-    load_actor(model, a.run / "policy.safetensors")
+    model = model_for(a.run / "policy.safetensors", env)
 
     with tempfile.TemporaryDirectory() as tmp:
         throws = pathlib.Path(tmp) / "throws.csv"

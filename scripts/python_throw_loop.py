@@ -201,7 +201,7 @@ class PyThrow:
             if d.warning.number.sum() > 0:
                 end = "mujoco_warning"
                 break
-            touch = on_floor = False
+            on_floor = False
             if d.ncon:
                 g = d.contact.geom
                 ka, kb = kinds[g[:, 0]], kinds[g[:, 1]]
@@ -209,7 +209,6 @@ class PyThrow:
                 obst = (ka == OBSTACLE) | (kb == OBSTACLE)
                 arm = (ka == ARM_KIND) | (kb == ARM_KIND)
                 collision |= bool(np.any(obst & (obj | arm)))
-                touch = bool(np.any(obj & ~arm))
                 on_floor = bool(np.any(obj & ((ka == FLOOR) | (kb == FLOOR))))
             if released_t is None:
                 continue

@@ -19,7 +19,6 @@ import json
 import pathlib
 import sys
 
-import gymnasium as gym
 import numpy as np
 import stable_baselines3
 import torch

@@ -148,6 +148,22 @@ def actor_state_dict(path) -> dict:
     return sd
 
 
+def model_for(path, env):
+    """A fresh SB3 model of the policy's algorithm and network (``MultiInputPolicy`` with
+    ``PfrCnn`` for PFR, ``MlpPolicy`` for EPR) on ``env``, with the policy loaded into its actor."""
+    from stable_baselines3 import DDPG, SAC, TD3
+
+    spec, _ = read_policy(path)
+    algo = {"sac": SAC, "td3": TD3, "ddpg": DDPG}[spec["algo"]]
+    kwargs = dict(net_arch=list(spec["hidden"]))
+    policy = "MlpPolicy"
+    if spec["input"]["kind"] == "grid":
+        policy, kwargs["features_extractor_class"] = "MultiInputPolicy", PfrCnn
+    model = algo(policy, env, policy_kwargs=kwargs, learning_starts=0, device="cpu", seed=0)
+    load_actor(model, path)
+    return model
+
+
 def load_actor(model, path) -> None:
     """Loads a safethrow policy into ``model.actor`` of an SB3 SAC, TD3 or DDPG model built with
     the same network (``net_arch`` = the policy's hidden sizes; ``PfrCnn`` for PFR)."""

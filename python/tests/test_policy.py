@@ -57,19 +57,11 @@ def test_bad_policy_files(tmp_path):
 @pytest.mark.parametrize("run, repr, obstacles", [("sac_epr_milk_k3", "epr", 3), ("td3_epr_milk_k0", "epr", 0), ("sac_pfr15_milk_mixed", "pfr", 1)])
 def test_policy_in_an_sb3_actor_acts_as_the_numpy_actor(run, repr, obstacles):
     pytest.importorskip("stable_baselines3", reason="Stable-Baselines3 is not installed: pip install stable-baselines3")
-    from stable_baselines3 import SAC, TD3
-
-    from safethrow.sb3 import PfrCnn, load_actor
+    from safethrow.sb3 import model_for
 
     path = RUNS / run / "policy.safetensors"
-    spec, _ = policy_mod.read_policy(path)
     env = safethrow.ThrowEnv("milk", obstacles, repr)
-    kwargs = dict(net_arch=spec["hidden"])
-    if repr == "pfr":
-        kwargs["features_extractor_class"] = PfrCnn
-    algo = SAC if spec["algo"] == "sac" else TD3
-    model = algo("MultiInputPolicy" if repr == "pfr" else "MlpPolicy", env, policy_kwargs=kwargs, device="cpu", seed=0)
-    load_actor(model, path)
+    model = model_for(path, env)
     actor = policy_mod.load(path)
     for seed in range(5):
         obs, _ = env.reset(seed=seed)

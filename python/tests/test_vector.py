@@ -1,5 +1,4 @@
 """The vector environments against the single one: same seeds, same transitions."""
-import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
