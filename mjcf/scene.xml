@@ -25,15 +25,16 @@
       <geom type="box" rgba="0.6 0.45 0.25 1" group="2"/>
     </default>
     <default class="obstacle">
-      <geom type="box" size="0.2 0.2 0.45" rgba="0.85 0.3 0.6 1" group="2"/>
+      <geom type="box" size="0.2 0.2 0.35" rgba="0.85 0.3 0.6 1" group="2"/>
     </default>
   </default>
 
   <worldbody>
     <light pos="0.8 0 3.0" dir="0 0 -1" directional="true"/>
     <geom name="floor" size="0 0 0.05" type="plane" material="groundplane"/>
-    <body name="table" pos="0.55 0 0">
-      <geom name="table_top" type="box" size="0.2 0.45 0.3" pos="0 0 0.3" rgba="0.5 0.35 0.2 1" group="2"/>
+    <!-- The table stands in front of the static right arm, out of the throwing arm's underarm swing. -->
+    <body name="table" pos="0.55 -0.75 0">
+      <geom name="table_top" type="box" size="0.2 0.25 0.3" pos="0 0 0.3" rgba="0.5 0.35 0.2 1" group="2"/>
     </body>
 
     <!-- Basket: inner 0.45 x 0.45 x 0.25 m, 20 mm walls and bottom (thick enough that a fast object

@@ -126,11 +126,11 @@ impl Default for ActionBoxConfig {
 impl Default for SceneConfig {
     fn default() -> Self {
         Self {
-            basket_x: [1.0, 1.8],
+            basket_x: [1.3, 2.1],
             basket_y: [0.0, 0.8],
-            region_x: [0.8, 2.1],
+            region_x: [1.0, 2.4],
             region_y: [-0.4, 1.2],
-            obstacle_half_size: [0.2, 0.2, 0.45],
+            obstacle_half_size: [0.2, 0.2, 0.35],
             random_obstacle_sizes: None,
             obstacle_gap: 0.02,
             basket_gap: 0.02,
@@ -140,7 +140,7 @@ impl Default for SceneConfig {
 
 impl Default for PfrConfig {
     fn default() -> Self {
-        Self { grid: 15, basket_length_scale: 0.25, obstacle_reach: 0.12, reference_height: 0.9 }
+        Self { grid: 15, basket_length_scale: 0.25, obstacle_reach: 0.12, reference_height: 0.7 }
     }
 }
 

@@ -37,3 +37,35 @@ fn the_study_counts_every_throw_once() {
     assert!(f.windows(2).all(|w| w[0] <= w[1]) && f[0] >= 0.0, "{f:?}");
     assert!((0.0..=1.0).contains(&s.share_before_early));
 }
+
+/// The shipped task (underarm demonstration, 0.7 m obstacles): arcs rise from below the obstacle
+/// tops, so most first obstacle contacts come before 70 % of the obstacle-free arc (0.64 over
+/// 400 scenes, `bench arcs`; the issue asks ≥ 0.5), and the throws stay inside the UR5e's limits.
+#[test]
+fn obstacles_cut_the_shipped_arcs_in_flight() {
+    let s = arc_study(&Config::default(), ObjectKind::Milk, 3, 120, 50_000, 2).unwrap();
+    assert!(s.object_hits >= 40, "{s:?}");
+    assert!(s.share_before_early >= 0.5, "{} of first contacts before 70 % of the arc", s.share_before_early);
+    assert!(s.release_height_p10_p50_p90[2] < 2.0 * Config::default().scene.obstacle_half_size[2], "{s:?}");
+    assert!(s.peak_joint_speed_p50_p99_max[2] <= std::f64::consts::PI * 1.001, "{s:?}");
+    assert_eq!(s.saturated_share, 0.0, "a servo saturated: {s:?}");
+}
+
+/// The first demonstration, kept as a named alternative, shows the fault it was replaced for:
+/// released 2.1 m high, its object is above every obstacle until the end of its arc.
+#[test]
+fn the_overhand_alternative_is_cut_only_near_its_landing() {
+    let cfg = Config::from_file(&Config::locate(std::path::Path::new("configs/overhand_high_release.json"))).unwrap();
+    let s = arc_study(&cfg, ObjectKind::Milk, 3, 120, 50_000, 2).unwrap();
+    assert!(s.object_hits >= 20, "{s:?}");
+    assert!(s.share_before_early < 0.1, "{s:?}");
+    assert!(s.release_height_p10_p50_p90[0] > 2.0, "{s:?}");
+}
+
+/// Obstacles matter to the demonstration itself: its success falls as they are added.
+#[test]
+fn the_demonstration_kernel_fails_more_among_more_obstacles() {
+    let cells = safethrow::experiments::baseline::survey(&Config::default(), &[ObjectKind::Milk], &[0, 5], 200, 0, 2).unwrap();
+    let (clear, cluttered) = (&cells[0], &cells[1]);
+    assert!(cluttered.success_rate + 0.05 < clear.success_rate, "0 obstacles {} vs 5 obstacles {}", clear.success_rate, cluttered.success_rate);
+}

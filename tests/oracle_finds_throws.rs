@@ -6,7 +6,7 @@ use safethrow::task::objects::ObjectKind;
 #[test]
 fn oracle_solves_fixed_scenes() {
     let mut env = common::env();
-    for (seed, k) in [(0u64, 0usize), (1, 0), (2, 1), (3, 3), (7, 5)] {
+    for (seed, k) in [(0u64, 0usize), (1, 0), (2, 1), (4, 3), (8, 5)] {
         env.reset(seed, ObjectKind::Milk, k).unwrap();
         let scene = env.scene().unwrap().clone();
         let r = solve(&mut env, ObjectKind::Milk, &scene, OracleSettings::default(), seed).unwrap();

@@ -138,6 +138,12 @@ pub fn run(cfg: Config, what: What) -> Result<()> {
                 r.arc_length_p10_p50_p90[0], r.arc_length_p10_p50_p90[1], r.arc_length_p10_p50_p90[2],
                 r.descent_deg_p10_p50_p90[0], r.descent_deg_p10_p50_p90[1], r.descent_deg_p10_p50_p90[2]
             )?;
+            let (v, a) = (r.release_speed_p10_p50_p90, r.release_angle_deg_p10_p50_p90);
+            let (w, f) = (r.peak_joint_speed_p50_p99_max, r.peak_torque_fraction_p50_p99_max);
+            say!(
+                "release: speed p10/50/90 {:.2}/{:.2}/{:.2} m/s, angle {:.0}/{:.0}/{:.0}° above horizontal; UR5e limits: fastest joint p50/p99/max {:.2}/{:.2}/{:.2} rad/s of π, actuator force {:.2}/{:.2}/{:.2} of its limit, saturated in {:.3} of throws",
+                v[0], v[1], v[2], a[0], a[1], a[2], w[0], w[1], w[2], f[0], f[1], f[2], r.saturated_share
+            )?;
             Ok(())
         }
         What::Env { workers, seconds, object, obstacles, workload, json } => {

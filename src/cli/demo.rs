@@ -19,6 +19,10 @@ pub enum What {
         noise: f64,
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// The motion to start from: underarm (shipped in configs/demos/throw_demo.csv) or
+        /// overhand (configs/demos/overhand_high_release.csv).
+        #[arg(long, default_value = "underarm")]
+        preset: String,
         /// Start pose (6 comma-separated joint angles, rad) instead of the shipped one.
         #[arg(long, allow_hyphen_values = true)]
         start: Option<String>,
@@ -59,8 +63,8 @@ pub enum What {
 
 pub fn run(cfg: Config, what: What) -> Result<()> {
     match what {
-        What::Synthesize { out, noise, seed, start, end, duration, release } => {
-            let mut spec = SynthSpec::shipped();
+        What::Synthesize { out, noise, seed, preset, start, end, duration, release } => {
+            let mut spec = SynthSpec::preset(&preset)?;
             if let Some(s) = start {
                 spec.start = parse_pose(&s)?;
             }

@@ -17,6 +17,8 @@ use serde::Serialize;
 /// The share of first obstacle contacts before this fraction of the arc is what the task-fidelity
 /// issue targets (≥ 50 %).
 pub const EARLY: f64 = 0.7;
+/// An actuator force this close to its limit counts as saturated (MuJoCo clamps at the limit).
+const SATURATED: f64 = 0.999;
 
 #[derive(Debug, Clone, Serialize)]
 pub struct ArcStudy {
@@ -40,6 +42,15 @@ pub struct ArcStudy {
     pub descent_deg_p10_p50_p90: [f64; 3],
     /// Obstacle-free arcs' horizontal length (m): p10, p50, p90.
     pub arc_length_p10_p50_p90: [f64; 3],
+    /// Release speed (m/s) and angle above horizontal (degrees): p10, p50, p90.
+    pub release_speed_p10_p50_p90: [f64; 3],
+    pub release_angle_deg_p10_p50_p90: [f64; 3],
+    /// How close the throws run to the UR5e's limits: the fastest joint (rad/s, limit π) and the
+    /// largest actuator force as a fraction of its joint's limit, p50, p99 and max over the
+    /// obstacle-free throws, and the share of throws in which a servo saturated.
+    pub peak_joint_speed_p50_p99_max: [f64; 3],
+    pub peak_torque_fraction_p50_p99_max: [f64; 3],
+    pub saturated_share: f64,
 }
 
 /// One action thrown at a scene with and without its obstacles.
@@ -53,6 +64,10 @@ pub struct ArcThrow {
     pub release_height: f64,
     pub descent_deg: f64,
     pub arc_length: f64,
+    pub release_speed: f64,
+    pub release_angle_deg: f64,
+    pub peak_joint_speed: f64,
+    pub peak_torque_fraction: f64,
 }
 
 fn horizontal(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -84,6 +99,11 @@ pub fn arc_study(cfg: &Config, object: ObjectKind, obstacles: usize, scenes: usi
         release_height_p10_p50_p90: percentiles(&all(|t| t.release_height), [0.1, 0.5, 0.9]),
         descent_deg_p10_p50_p90: percentiles(&all(|t| t.descent_deg), [0.1, 0.5, 0.9]),
         arc_length_p10_p50_p90: percentiles(&all(|t| t.arc_length), [0.1, 0.5, 0.9]),
+        release_speed_p10_p50_p90: percentiles(&all(|t| t.release_speed), [0.1, 0.5, 0.9]),
+        release_angle_deg_p10_p50_p90: percentiles(&all(|t| t.release_angle_deg), [0.1, 0.5, 0.9]),
+        peak_joint_speed_p50_p99_max: percentiles(&all(|t| t.peak_joint_speed), [0.5, 0.99, 1.0]),
+        peak_torque_fraction_p50_p99_max: percentiles(&all(|t| t.peak_torque_fraction), [0.5, 0.99, 1.0]),
+        saturated_share: throws.iter().filter(|t| t.peak_torque_fraction >= SATURATED).count() as f64 / throws.len().max(1) as f64,
     })
 }
 
@@ -114,5 +134,9 @@ pub fn throw_with_and_without(env: &mut ThrowEnv, object: ObjectKind, scene: &Sc
         release_height: start[2],
         descent_deg,
         arc_length,
+        release_speed: free.release.vel.iter().map(|v| v * v).sum::<f64>().sqrt(),
+        release_angle_deg: free.release.vel[2].atan2(free.release.vel[0].hypot(free.release.vel[1])).to_degrees(),
+        peak_joint_speed: free.peak_joint_speed,
+        peak_torque_fraction: free.peak_torque_fraction,
     })
 }

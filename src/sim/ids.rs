@@ -26,6 +26,8 @@ pub enum GeomKind {
 pub struct SceneIds {
     pub arm_qpos: [usize; 6],
     pub arm_dof: [usize; 6],
+    /// Each arm joint's actuator force limit (N·m: the upper end of its actuatorfrcrange).
+    pub arm_force_limit: [f64; 6],
     pub finger_qpos: [usize; 2],
     pub finger_dof: [usize; 2],
     pub arm_pos_actuator: [usize; 6],
@@ -68,12 +70,14 @@ impl SceneIds {
 
         let mut arm_qpos = [0; 6];
         let mut arm_dof = [0; 6];
+        let mut arm_force_limit = [0.0; 6];
         let mut arm_pos_actuator = [0; 6];
         let mut arm_vel_actuator = [0; 6];
         for (k, name) in ARM_JOINTS.iter().enumerate() {
             let j = joint(name)?;
             arm_qpos[k] = qpos_of(j);
             arm_dof[k] = dof_of(j);
+            arm_force_limit[k] = model.jnt_actfrcrange()[j][1];
             arm_pos_actuator[k] = actuator(&format!("{name}_pos"))?;
             arm_vel_actuator[k] = actuator(&format!("{name}_vel"))?;
         }
@@ -141,6 +145,7 @@ impl SceneIds {
         Ok(Self {
             arm_qpos,
             arm_dof,
+            arm_force_limit,
             finger_qpos,
             finger_dof,
             arm_pos_actuator,

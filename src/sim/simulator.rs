@@ -192,6 +192,21 @@ impl Simulator {
         std::array::from_fn(|k| qpos[self.ids.arm_qpos[k]])
     }
 
+    /// The arm's largest joint speed (rad/s) and largest actuator force as a fraction of its
+    /// joint's limit (MuJoCo clamps the force there, gravity compensation included, so 1 means
+    /// the servo saturated).
+    pub fn arm_effort(&self) -> (f64, f64) {
+        let (qvel, force) = (self.data.qvel(), self.data.qfrc_actuator());
+        let mut speed = 0.0f64;
+        let mut torque = 0.0f64;
+        for k in 0..6 {
+            let d = self.ids.arm_dof[k];
+            speed = speed.max(qvel[d].abs());
+            torque = torque.max(force[d].abs() / self.ids.arm_force_limit[k]);
+        }
+        (speed, torque)
+    }
+
     pub fn object_pos(&self) -> [f64; 3] {
         let a = self.ids.object_qpos;
         let qpos = self.data.qpos();

@@ -274,17 +274,36 @@ pub struct SynthSpec {
 }
 
 impl SynthSpec {
-    /// The demonstration shipped in configs/demos/: an overhand throw in which shoulder lift and
-    /// elbow extend the arm while the pan sweeps slightly.
+    /// The demonstration shipped in configs/demos/throw_demo.csv: an underarm swing in which
+    /// shoulder lift and elbow both raise the arm by 1 rad while the pan sweeps slightly, released
+    /// at mid-swing, where the hand is fastest. Its releases are low (0.35–0.75 m) and rise at
+    /// 25–60°, so obstacles cut the arcs in flight (mjcf/README.md, "Demonstration").
     pub fn shipped() -> Self {
         let w = -std::f64::consts::FRAC_PI_2;
         Self {
-            start: [-0.1, -2.0, -1.5, w, w, w],
-            end: [0.1, -1.45, -0.55, w, w, w],
-            duration: 0.75,
-            release: 0.525,
+            start: [-0.1, 0.9, 0.5, w, w, w],
+            end: [0.1, -0.1, -0.5, w, w, w],
+            duration: 0.9,
+            release: 0.45,
             rest: 0.3,
             rate_hz: 500.0,
+        }
+    }
+
+    /// The first shipped demonstration, kept as configs/demos/overhand_high_release.csv: an
+    /// overhand throw in which lift and elbow extend the arm, released 2.1 m high almost
+    /// horizontally, so the object stays above every obstacle until its last ~20 % of travel.
+    pub fn overhand() -> Self {
+        let w = -std::f64::consts::FRAC_PI_2;
+        Self { start: [-0.1, -2.0, -1.5, w, w, w], end: [0.1, -1.45, -0.55, w, w, w], duration: 0.75, release: 0.525, ..Self::shipped() }
+    }
+
+    /// A named preset (`demo synthesize --preset`).
+    pub fn preset(name: &str) -> Result<Self> {
+        match name {
+            "underarm" => Ok(Self::shipped()),
+            "overhand" => Ok(Self::overhand()),
+            other => bail!("unknown demonstration preset '{other}': use underarm (shipped) or overhand"),
         }
     }
 

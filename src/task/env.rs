@@ -175,6 +175,7 @@ fn run_throw(
     let mut collision = false;
     let mut arm_contact = 0.0f64;
     let mut tracking = 0.0f64;
+    let (mut peak_speed, mut peak_torque) = (0.0f64, 0.0f64);
     let mut impact = ImpactTracker::new(cfg.rest_speed, cfg.rest_time, dt);
     let (mut inside, mut basket_entry_t) = (false, None);
     let mut first_obstacle_contact = None;
@@ -201,6 +202,9 @@ fn run_throw(
             for k in 0..6 {
                 tracking = tracking.max((q_now[k] - q_cmd[k]).abs());
             }
+            let (speed, torque) = sim.arm_effort();
+            peak_speed = peak_speed.max(speed);
+            peak_torque = peak_torque.max(torque);
         }
         if sim.warning_count() > 0 {
             break "mujoco_warning"; // MuJoCo may have reset the state: nothing after this is physics
@@ -266,6 +270,8 @@ fn run_throw(
         d_r: reward::d_r(d_g, d_g_start),
         max_tracking_error: tracking,
         arm_contact_after_release: arm_contact,
+        peak_joint_speed: peak_speed,
+        peak_torque_fraction: peak_torque,
         landing: landing.map_or(final_pos, |l| l.0),
         landing_t: landing.map_or(sim.time(), |l| l.1),
         final_pos,

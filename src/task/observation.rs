@@ -13,7 +13,7 @@
 //! for u < 1 and 0 beyond (smooth, and exactly zero past the reach R, so an obstacle never shifts
 //! the basket's peak), a_k = ½ + ½·h_k / h_ref (repulsion grows with height), ℓ_b =
 //! `pfr.basket_length_scale` (0.25 m), R = `pfr.obstacle_reach` (0.12 m), h_ref =
-//! `pfr.reference_height` (1.0 m, the default obstacle's height).
+//! `pfr.reference_height` (0.7 m, the default obstacle's height).
 //! Its size never depends on K; the kernel block rides beside it.
 use super::kernel::KernelParams;
 use super::scene::Scene;

@@ -40,6 +40,10 @@ pub struct ThrowOutcome {
     /// Seconds after release during which the object still touched the arm or gripper (a clean
     /// release leaves the hand at once).
     pub arm_contact_after_release: f64,
+    /// During the motion: the arm's fastest joint (rad/s; the UR5e allows π) and its largest
+    /// actuator force as a fraction of that joint's limit (1 = saturated).
+    pub peak_joint_speed: f64,
+    pub peak_torque_fraction: f64,
     /// Where the object first touched something after release (its final position if never).
     pub landing: [f64; 3],
     /// When that first touch happened (s after the motion started; the end time if never).

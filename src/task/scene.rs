@@ -15,7 +15,7 @@ pub const BASKET_FLOOR_Z: f64 = 0.02;
 pub const BASKET_RIM_Z: f64 = 0.27;
 /// Footprints (x_min, x_max, y_min, y_max) of what stands on the floor already: the table, the
 /// torso, and the static right arm's reach (mjcf/scene.xml, mjcf/dual_ur5e.xml).
-const FIXTURES: [[f64; 4]; 3] = [[0.35, 0.75, -0.45, 0.45], [-0.12, 0.12, -0.15, 0.15], [-0.1, 0.6, -0.5, -0.05]];
+const FIXTURES: [[f64; 4]; 3] = [[0.35, 0.75, -1.0, -0.5], [-0.12, 0.12, -0.15, 0.15], [-0.1, 0.6, -0.5, -0.05]];
 /// Radius of a sphere that contains any held object around its centre (m).
 const HELD_OBJECT_RADIUS: f64 = 0.16;
 const TRIES_PER_OBSTACLE: usize = 1_000;
