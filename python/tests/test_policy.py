@@ -21,7 +21,8 @@ def eval_throws(cli, run, obstacles, tmp_path, episodes=20):
 @pytest.mark.parametrize("run, repr, obstacles", [("sac_epr_milk_k3", "epr", 3), ("td3_epr_milk_k0", "epr", 0), ("sac_pfr15_milk_mixed", "pfr", 5)])
 def test_numpy_actor_and_env_reproduce_safethrow_eval(cli, tmp_path, run, repr, obstacles):
     actor = safethrow.policy.load(RUNS / run / "policy.safetensors")
-    env = safethrow.ThrowEnv("milk", obstacles, repr)
+    # The run's own resolved config: `eval --run` uses it, and the task's defaults may have moved on.
+    env = safethrow.ThrowEnv("milk", obstacles, repr, config=RUNS / run / "config.json")
     rows = eval_throws(cli, RUNS / run, obstacles, tmp_path)
     assert len(rows) == 20
     for row in rows:

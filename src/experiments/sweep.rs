@@ -172,13 +172,40 @@ impl SweepSpec {
         Ok(cfg)
     }
 
-    /// A hash of everything that decides a cell's result: its resolved config, its evaluation
-    /// grid and test scenes.
+    /// A hash of everything that decides a cell's result: its resolved config, the contents of
+    /// the files it names (the demonstration and the MJCF scene: a changed demonstration under
+    /// the same name makes a cell stale), its evaluation grid and test scenes.
     pub fn cell_hash(&self, cell: &Cell) -> Result<String> {
         let cfg = self.cell_config(cell)?;
-        let key = serde_json::json!({ "config": cfg, "evaluation": cell.evaluation, "episodes": self.evaluation.episodes, "test_seed": self.test_seed });
+        let files = task_files_digest(&cfg)?;
+        let key = serde_json::json!({ "config": cfg, "task_files": files, "evaluation": cell.evaluation, "episodes": self.evaluation.episodes, "test_seed": self.test_seed });
         Ok(format!("{:016x}", fnv1a(serde_json::to_string(&key)?.as_bytes())))
     }
+}
+
+/// FNV-1a over the demonstration file and every MJCF file under `mjcf_dir` (sorted by path).
+fn task_files_digest(cfg: &Config) -> Result<String> {
+    let demo = Config::locate(&cfg.demo_file);
+    let mjcf = Config::locate(&cfg.mjcf_dir);
+    let mut files = vec![(PathBuf::from("demo"), demo)];
+    let mut dirs = vec![mjcf.clone()];
+    while let Some(dir) = dirs.pop() {
+        for entry in std::fs::read_dir(&dir).with_context(|| format!("cannot list {}", dir.display()))? {
+            let path = entry?.path();
+            if path.is_dir() {
+                dirs.push(path);
+            } else if path.extension().is_some_and(|e| e == "xml") {
+                files.push((path.strip_prefix(&mjcf).unwrap_or(&path).to_path_buf(), path));
+            }
+        }
+    }
+    files.sort();
+    let mut bytes = Vec::new();
+    for (name, path) in files {
+        bytes.extend_from_slice(name.to_string_lossy().as_bytes());
+        bytes.extend(std::fs::read(&path).with_context(|| format!("cannot read {}", path.display()))?);
+    }
+    Ok(format!("{:016x}", fnv1a(&bytes)))
 }
 
 fn nonempty_unique<T: Ord + std::fmt::Debug + Clone>(axis: &str, values: &[T]) -> Result<()> {
@@ -536,6 +563,23 @@ mod tests {
         assert_ne!(s.cell_hash(c).unwrap(), other.cell_hash(&other.cells()[0]).unwrap());
         let longer = spec(&SMALL.replace(r#""steps": 200"#, r#""steps": 400"#)).unwrap();
         assert_ne!(s.cell_hash(c).unwrap(), longer.cell_hash(&longer.cells()[0]).unwrap());
+    }
+
+    #[test]
+    fn a_changed_demonstration_under_the_same_name_changes_the_hash() {
+        let dir = std::env::temp_dir().join(format!("safethrow-hash-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let demo = dir.join("demo.csv");
+        let base = dir.join("base.json");
+        std::fs::write(&base, format!(r#"{{"demo_file": "{}"}}"#, demo.display())).unwrap();
+        let s = spec(&SMALL.replace(r#""name": "t","#, &format!(r#""name": "t", "base_config": "{}","#, base.display()))).unwrap();
+        let c = &s.cells()[0];
+        std::fs::copy(Config::locate(Path::new("configs/demos/throw_demo.csv")), &demo).unwrap();
+        let before = s.cell_hash(c).unwrap();
+        std::fs::copy(Config::locate(Path::new("configs/demos/overhand_high_release.csv")), &demo).unwrap();
+        let after = s.cell_hash(c).unwrap();
+        std::fs::remove_dir_all(&dir).ok();
+        assert_ne!(before, after);
     }
 
     #[test]
