@@ -23,6 +23,31 @@ pub struct Config {
     pub pfr: PfrConfig,
     pub learner: LearnerConfig,
     pub train: TrainConfig,
+    /// The real robot's error sources (Table II in simulation); all off by default.
+    pub perturb: PerturbConfig,
+}
+
+/// Error sources of the real robot, applied to every scene `reset` draws when set
+/// (`configs/perturb/*.json`, whose README cites each level). All zero by default: the paper's
+/// simulated protocol.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PerturbConfig {
+    /// Depth noise of the camera that locates basket and obstacles: a Gaussian error of standard
+    /// deviation `depth_noise_per_m2 · r²` (m) along the line of sight at range r (m).
+    pub depth_noise_per_m2: f64,
+    /// Where that camera is (base frame, m): the head of the torso.
+    pub camera: [f64; 3],
+    /// Gripper latency added to every release (s), plus a uniform jitter in [0, release_jitter].
+    pub release_delay: f64,
+    pub release_jitter: f64,
+}
+
+impl Default for PerturbConfig {
+    fn default() -> Self {
+        // mjcf/dual_ur5e.xml: torso_head.
+        Self { depth_noise_per_m2: 0.0, camera: [0.0, 0.0, 1.21], release_delay: 0.0, release_jitter: 0.0 }
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -100,6 +125,7 @@ impl Default for Config {
             pfr: PfrConfig::default(),
             learner: LearnerConfig::default(),
             train: TrainConfig::default(),
+            perturb: PerturbConfig::default(),
         }
     }
 }
@@ -191,6 +217,15 @@ impl Config {
             && (0..3).any(|i| !(lo[i] > 0.0 && lo[i] <= hi[i])) {
                 bail!("scene.random_obstacle_sizes must be [min, max] half-sizes with 0 < min <= max, got {lo:?}, {hi:?}");
             }
+        let p = &self.perturb;
+        for (name, v) in [("depth_noise_per_m2", p.depth_noise_per_m2), ("release_delay", p.release_delay), ("release_jitter", p.release_jitter)] {
+            if !(v >= 0.0 && v.is_finite()) {
+                bail!("perturb.{name} must be a non-negative number, got {v}");
+            }
+        }
+        if p.release_delay + p.release_jitter > 0.5 {
+            bail!("perturb: a release latency up to {:.3} s is beyond any gripper's (at most 0.5 s)", p.release_delay + p.release_jitter);
+        }
         let sim = &self.sim;
         if !(sim.rest_speed > 0.0 && sim.rest_time >= 0.0 && sim.post_release_cap > 0.0) {
             bail!("sim.rest_speed and sim.post_release_cap must be positive and sim.rest_time non-negative");

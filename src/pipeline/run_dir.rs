@@ -8,7 +8,7 @@ use super::run_log::{EVAL, PROGRESS};
 use super::settings::{Obstacles, Repr};
 use super::task::{Task, ThrowTask, input_spec};
 use super::trainer::{CHECKPOINT, POLICY, Trainer};
-use crate::config::Config;
+use crate::config::{Config, PerturbConfig};
 use crate::learning::agent::NetSpec;
 use crate::task::objects::ObjectKind;
 use anyhow::{Context, Result, bail};
@@ -103,8 +103,21 @@ pub struct GridCell {
 
 /// The run's policy (or, with `demo`, the demonstration kernel a = 0) on `episodes` scenes from
 /// `seed` per (object, obstacle count). An EPR policy reads only the count it was trained on.
-pub fn evaluate_grid(dir: &Path, cells: &[(ObjectKind, usize)], episodes: usize, seed: u64, workers: usize, demo: bool) -> Result<Vec<GridCell>> {
-    let cfg = read_run_config(dir)?;
+/// `perturb`, when given, replaces the run's own error sources (`eval --perturb`).
+pub fn evaluate_grid(
+    dir: &Path,
+    cells: &[(ObjectKind, usize)],
+    episodes: usize,
+    seed: u64,
+    workers: usize,
+    demo: bool,
+    perturb: Option<&PerturbConfig>,
+) -> Result<Vec<GridCell>> {
+    let mut cfg = read_run_config(dir)?;
+    if let Some(p) = perturb {
+        cfg.perturb = p.clone();
+        cfg.validate()?;
+    }
     let tc = &cfg.train;
     let mut out = Vec::new();
     for &(object, k) in cells {

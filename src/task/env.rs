@@ -7,6 +7,7 @@ use super::objects::ObjectKind;
 use super::observation;
 use super::impact::ImpactTracker;
 use super::outcome::{Release, ThrowOutcome, TracePoint};
+use super::perturb;
 use super::reward;
 use super::scene::{self, Scene};
 use crate::config::Config;
@@ -31,6 +32,10 @@ pub fn finger_closed(object: ObjectKind) -> f64 {
 struct Episode {
     object: ObjectKind,
     scene: Scene,
+    /// The scene as the policy observes it: the true one unless `perturb` adds camera noise.
+    observed: Scene,
+    /// Gripper latency added to this episode's release (s; `perturb`).
+    release_delay: f64,
     object_start: [f64; 3],
 }
 
@@ -99,19 +104,22 @@ impl ThrowEnv {
     pub fn reset(&mut self, seed: u64, object: ObjectKind, n_obstacles: usize) -> Result<()> {
         let held = self.held_object_position(object)?;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        let mut episode = self.episode.take().unwrap_or_else(|| Episode { object, scene: Scene::empty(), object_start: held });
+        let mut episode =
+            self.episode.take().unwrap_or_else(|| Episode { object, scene: Scene::empty(), observed: Scene::empty(), release_delay: 0.0, object_start: held });
         scene::sample_into(&self.cfg.scene, n_obstacles, held, &mut rng, &mut episode.scene)?;
+        episode.release_delay = perturb::draw(&self.cfg.perturb, seed, &episode.scene, &mut episode.observed);
         episode.object = object;
         episode.object_start = held;
         self.episode = Some(episode);
         Ok(())
     }
 
-    /// Starts an episode on a given scene (the oracle re-throws one scene many times).
+    /// Starts an episode on a given scene (the oracle re-throws one scene many times), observed
+    /// as it is and released without latency: perturbations apply to the scenes `reset` draws.
     pub fn reset_to_scene(&mut self, object: ObjectKind, scene: Scene) -> Result<()> {
         anyhow::ensure!(scene.obstacles.len() <= OBSTACLE_SLOTS, "{} obstacles but only {OBSTACLE_SLOTS} slots", scene.obstacles.len());
         let held = self.held_object_position(object)?;
-        self.episode = Some(Episode { object, scene, object_start: held });
+        self.episode = Some(Episode { object, observed: scene.clone(), scene, release_delay: 0.0, object_start: held });
         Ok(())
     }
 
@@ -125,11 +133,11 @@ impl ThrowEnv {
 
     pub fn epr(&self) -> Result<Vec<f64>> {
         let e = self.current()?;
-        Ok(observation::epr(&self.kernel.demo, e.object_start, &e.scene, self.cfg.scene.random_obstacle_sizes.is_some()))
+        Ok(observation::epr(&self.kernel.demo, e.object_start, &e.observed, self.cfg.scene.random_obstacle_sizes.is_some()))
     }
 
     pub fn pfr(&self) -> Result<Vec<Vec<f64>>> {
-        Ok(observation::pfr(&self.cfg.pfr, &self.cfg.scene, &self.current()?.scene))
+        Ok(observation::pfr(&self.cfg.pfr, &self.cfg.scene, &self.current()?.observed))
     }
 
     /// One throw with action a ∈ [-1, 1]^4. The episode's scene stays, so it can be re-thrown.
@@ -190,7 +198,7 @@ fn run_throw(
             q_cmd[k] += (q[k] - q_cmd[k]).clamp(-max_step, max_step);
         }
         sim.set_setpoints(&q_cmd, &qd.map(|v| v.clamp(-MAX_JOINT_SPEED, MAX_JOINT_SPEED)));
-        if release.is_none() && t >= p.release_time - 0.5 * dt {
+        if release.is_none() && t >= p.release_time + episode.release_delay - 0.5 * dt {
             release = Some(Release { t, pos: sim.object_pos(), vel: sim.object_vel() });
             sim.release(FINGER_OPEN);
         }

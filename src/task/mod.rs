@@ -9,5 +9,6 @@ pub mod kernel;
 pub mod objects;
 pub mod observation;
 pub mod outcome;
+pub mod perturb;
 pub mod reward;
 pub mod scene;
