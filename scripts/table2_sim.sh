@@ -3,8 +3,8 @@
 # (configs/perturb/, levels fixed from cited sources before this ran), sneaker, 3 obstacles, 500
 # scenes from a range nothing else reads (seed 600,000,000), and each source swept over levels
 # around its cited value. Writes results/table2/<run>/: one grid CSV per setting and summary.md
-# beside the paper's 20-trial results with their Wilson intervals. Not implemented yet, so not
-# here: the 1.5x wider basket and noise on the object's pose in the gripper.
+# beside the paper's 20-trial results with their Wilson intervals (normal and 1.5x wider basket).
+# Not implemented yet, so not here: noise on the object's pose in the gripper.
 #
 #   bash scripts/table2_sim.sh [RUN_DIR ...]   (default: results/runs/sac_epr_milk_k3)
 set -euo pipefail
@@ -15,7 +15,7 @@ runs=("$@")
 [ ${#runs[@]} -eq 0 ] && runs=(results/runs/sac_epr_milk_k3)
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-settings=("none:" "camera_depth:configs/perturb/camera_depth.json" "gripper_latency:configs/perturb/gripper_latency.json" "real_robot:configs/perturb/real_robot.json")
+settings=("none:" "camera_depth:configs/perturb/camera_depth.json" "gripper_latency:configs/perturb/gripper_latency.json" "real_robot:configs/perturb/real_robot.json" "wide_basket:configs/perturb/wide_basket.json" "real_robot_wide_basket:configs/perturb/real_robot_wide_basket.json")
 for k in 0.0008 0.0032 0.0064; do
   echo "{\"perturb\": {\"depth_noise_per_m2\": $k}}" > "$tmp/depth_$k.json"
   settings+=("depth_$k:$tmp/depth_$k.json")
@@ -44,7 +44,7 @@ rows = []
 for f in sorted(out.glob("*.csv")):
     r = next(csv.DictReader(open(f)))
     rows.append((f.stem, float(r["success_rate"]), float(r["ci95_lo"]), float(r["ci95_hi"]), float(r["collision_rate"])))
-order = ["none", "camera_depth", "gripper_latency", "real_robot"]
+order = ["none", "camera_depth", "gripper_latency", "real_robot", "wide_basket", "real_robot_wide_basket"]
 rows.sort(key=lambda r: (order.index(r[0]) if r[0] in order else 10, r[0]))
 lines = [f"# {out.name}: sneaker, 3 obstacles, 500 scenes from seed 600000000", "",
          "| setting | success | 95 % interval | collision |", "| --- | --- | --- | --- |"]

@@ -98,6 +98,9 @@ pub struct SceneConfig {
     /// Free floor kept between obstacle footprints, and around the basket (m).
     pub obstacle_gap: f64,
     pub basket_gap: f64,
+    /// The basket's width relative to the model's 0.45 m inside (the paper's real-robot test
+    /// also used one 1.5x wider); its height and walls stay. Applied when the MJCF is loaded.
+    pub basket_scale: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -160,6 +163,7 @@ impl Default for SceneConfig {
             random_obstacle_sizes: None,
             obstacle_gap: 0.02,
             basket_gap: 0.02,
+            basket_scale: 1.0,
         }
     }
 }
@@ -209,6 +213,9 @@ impl Config {
         }
         if s.basket_x[0] < s.region_x[0] || s.basket_x[1] > s.region_x[1] || s.basket_y[0] < s.region_y[0] || s.basket_y[1] > s.region_y[1] {
             bail!("scene: the basket region must lie inside the placement region (the PFR grid covers only that)");
+        }
+        if !(0.5..=3.0).contains(&s.basket_scale) {
+            bail!("scene.basket_scale must be in [0.5, 3], got {}", s.basket_scale);
         }
         if s.obstacle_half_size.iter().any(|&h| h <= 0.0) {
             bail!("scene.obstacle_half_size must be positive, got {:?}", s.obstacle_half_size);

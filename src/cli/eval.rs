@@ -1,12 +1,12 @@
 //! `safethrow eval`: a trained policy's deterministic success per object × obstacle count, on
 //! held-out scenes, from the run folder's config.json and policy.safetensors alone.
 use super::{print_json, say};
-use crate::config::{Config, PerturbConfig};
+use crate::config::Config;
 use crate::experiments::parallel::default_workers;
-use crate::pipeline::run_dir::{GridCell, evaluate_grid, read_run_config, write_grid_csv, write_throws_csv};
+use crate::pipeline::run_dir::{GridCell, RealRobot, evaluate_grid, read_run_config, write_grid_csv, write_throws_csv};
 use crate::pipeline::settings::Obstacles;
 use crate::task::objects::{ObjectKind, parse_list};
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use serde::Serialize;
 use std::path::PathBuf;
 
@@ -35,8 +35,8 @@ pub struct Args {
     /// Throw the demonstration kernel (a = 0) at the same scenes instead of the policy.
     #[arg(long)]
     demo: bool,
-    /// The real robot's error sources from this file (configs/perturb/*.json, a `perturb`
-    /// section) instead of the run's own.
+    /// The real robot's conditions from this file (configs/perturb/*.json: a `perturb` section
+    /// and/or `scene.basket_scale`) instead of the run's own.
     #[arg(long)]
     perturb: Option<PathBuf>,
     #[arg(long)]
@@ -48,18 +48,6 @@ struct Report {
     run: PathBuf,
     seed: u64,
     cells: Vec<GridCell>,
-}
-
-/// A perturbation file: `{"perturb": {...}}` and nothing else.
-fn read_perturb(path: &std::path::Path) -> Result<PerturbConfig> {
-    #[derive(serde::Deserialize)]
-    #[serde(deny_unknown_fields)]
-    struct File {
-        perturb: PerturbConfig,
-    }
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let file: File = serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-    Ok(file.perturb)
 }
 
 pub fn run(_cfg: Config, args: Args) -> Result<()> {
@@ -79,8 +67,8 @@ pub fn run(_cfg: Config, args: Args) -> Result<()> {
     let seed = args.seed.unwrap_or(cfg.train.eval_seed);
     let workers = args.workers.unwrap_or_else(default_workers).max(1);
     let grid: Vec<(ObjectKind, usize)> = counts.iter().flat_map(|&k| objects.iter().map(move |&o| (o, k))).collect();
-    let perturb = args.perturb.as_deref().map(read_perturb).transpose()?;
-    let cells = evaluate_grid(&args.run, &grid, args.episodes, seed, workers, args.demo, perturb.as_ref())?;
+    let real_robot = args.perturb.as_deref().map(RealRobot::read).transpose()?;
+    let cells = evaluate_grid(&args.run, &grid, args.episodes, seed, workers, args.demo, real_robot.as_ref())?;
     let default_csv = if args.demo { "eval_grid_demo.csv" } else { "eval_grid.csv" };
     let csv_path = args.csv.clone().unwrap_or_else(|| args.run.join(default_csv));
     write_grid_csv(&csv_path, &cells)?;

@@ -103,7 +103,40 @@ pub struct GridCell {
 
 /// The run's policy (or, with `demo`, the demonstration kernel a = 0) on `episodes` scenes from
 /// `seed` per (object, obstacle count). An EPR policy reads only the count it was trained on.
-/// `perturb`, when given, replaces the run's own error sources (`eval --perturb`).
+/// The real robot's conditions an evaluation can impose on a run (`eval --perturb FILE`): its
+/// error sources and, optionally, another basket width. A file holds `{"perturb": {…}}` and/or
+/// `{"scene": {"basket_scale": 1.5}}`, nothing else.
+#[derive(Debug, Clone, Default, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RealRobot {
+    #[serde(default)]
+    pub perturb: PerturbConfig,
+    #[serde(default)]
+    pub scene: BasketWidth,
+}
+
+#[derive(Debug, Clone, Default, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BasketWidth {
+    pub basket_scale: Option<f64>,
+}
+
+impl RealRobot {
+    pub fn read(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+        serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+    }
+
+    fn apply(&self, cfg: &mut Config) -> Result<()> {
+        cfg.perturb = self.perturb.clone();
+        if let Some(s) = self.scene.basket_scale {
+            cfg.scene.basket_scale = s;
+        }
+        cfg.validate()
+    }
+}
+
+/// `real_robot`, when given, replaces the run's own error sources (`eval --perturb`).
 pub fn evaluate_grid(
     dir: &Path,
     cells: &[(ObjectKind, usize)],
@@ -111,12 +144,11 @@ pub fn evaluate_grid(
     seed: u64,
     workers: usize,
     demo: bool,
-    perturb: Option<&PerturbConfig>,
+    real_robot: Option<&RealRobot>,
 ) -> Result<Vec<GridCell>> {
     let mut cfg = read_run_config(dir)?;
-    if let Some(p) = perturb {
-        cfg.perturb = p.clone();
-        cfg.validate()?;
+    if let Some(r) = real_robot {
+        r.apply(&mut cfg)?;
     }
     let tc = &cfg.train;
     let mut out = Vec::new();

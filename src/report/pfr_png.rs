@@ -2,7 +2,7 @@
 //! basket's and the obstacles' outlines. Seen from above with the robot below the picture: x
 //! (forward) runs up, y (left) runs left.
 use crate::config::SceneConfig;
-use crate::task::scene::{BASKET_INNER_HALF, Scene};
+use crate::task::scene::Scene;
 use anyhow::Result;
 use std::path::Path;
 
@@ -51,7 +51,8 @@ pub fn write_pfr_png(field: &[Vec<f64>], scene_cfg: &SceneConfig, scene: &Scene,
             }
         }
     };
-    rect(scene.basket[0], scene.basket[1], BASKET_INNER_HALF[0], BASKET_INNER_HALF[1], [40, 40, 40]);
+    let inner = scene.basket_inner_half();
+    rect(scene.basket[0], scene.basket[1], inner[0], inner[1], [40, 40, 40]);
     for o in &scene.obstacles {
         rect(o.centre[0], o.centre[1], o.half_size[0], o.half_size[1], [0, 0, 90]);
     }

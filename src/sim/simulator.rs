@@ -37,12 +37,20 @@ pub struct Simulator {
 }
 
 impl Simulator {
-    /// Loads an MJCF file (a `throw_<object>.xml`) and resolves its names.
-    pub fn load(path: &Path, timestep: f64) -> Result<Self> {
+    /// Loads an MJCF file (a `throw_<object>.xml`) and resolves its names; `basket_scale` widens
+    /// the basket (1 = as modelled).
+    pub fn load(path: &Path, timestep: f64, basket_scale: f64) -> Result<Self> {
         if !path.is_file() {
             bail!("MJCF file {} not found", path.display());
         }
-        let mut model = MjModel::from_xml(path).map_err(|e| anyhow::anyhow!("cannot load MJCF {}: {e}", path.display()))?;
+        let cannot = |e: &dyn std::fmt::Display| anyhow::anyhow!("cannot load MJCF {}: {e}", path.display());
+        let mut model = if basket_scale == 1.0 {
+            MjModel::from_xml(path).map_err(|e| cannot(&e))?
+        } else {
+            let mut spec = MjSpec::from_xml(path).map_err(|e| cannot(&e))?;
+            widen_basket(&mut spec, basket_scale).with_context(|| format!("MJCF {}", path.display()))?;
+            spec.compile().map_err(|e| cannot(&e))?
+        };
         model.opt_mut().timestep = timestep;
         let ids = SceneIds::resolve(&model).with_context(|| format!("MJCF {}", path.display()))?;
         let eq = &model.eq_data()[ids.grasp_eq];
@@ -302,4 +310,31 @@ impl Simulator {
         };
         Some((name(hit.geom[0]), name(hit.geom[1])))
     }
+}
+
+/// Scales the basket's width in the model before it is compiled (so MuJoCo derives bounding
+/// volumes and inertias itself): the inner box grows by `scale`, walls stay 20 mm thick and
+/// 0.25 m high (mjcf/scene.xml's layout: a bottom plate and four walls around it).
+fn widen_basket(spec: &mut MjSpec, scale: f64) -> Result<()> {
+    const INNER: f64 = 0.225;
+    const WALL: f64 = 0.01;
+    let inner = INNER * scale;
+    // (geom, its new half-size in x and y, the axis its centre moves along and its new offset)
+    let layout = [
+        ("basket_bottom", [inner + 2.0 * WALL, inner + 2.0 * WALL], None),
+        ("basket_wall_px", [WALL, inner + 2.0 * WALL], Some((0, inner + WALL))),
+        ("basket_wall_nx", [WALL, inner + 2.0 * WALL], Some((0, -(inner + WALL)))),
+        ("basket_wall_py", [inner, WALL], Some((1, inner + WALL))),
+        ("basket_wall_ny", [inner, WALL], Some((1, -(inner + WALL)))),
+    ];
+    for (name, [hx, hy], moved) in layout {
+        let geom = spec.geom_mut(name).with_context(|| format!("no basket geom '{name}'"))?;
+        let size = geom.size_mut();
+        size[0] = hx;
+        size[1] = hy;
+        if let Some((axis, offset)) = moved {
+            geom.pos_mut()[axis] = offset;
+        }
+    }
+    Ok(())
 }

@@ -79,7 +79,7 @@ impl ThrowEnv {
     pub fn sim(&mut self, object: ObjectKind) -> Result<&mut Simulator> {
         let slot = &mut self.sims[object.index()];
         if slot.is_none() {
-            *slot = Some(Simulator::load(&object.mjcf_file(&self.mjcf_dir), self.cfg.sim.timestep)?);
+            *slot = Some(Simulator::load(&object.mjcf_file(&self.mjcf_dir), self.cfg.sim.timestep, self.cfg.scene.basket_scale)?);
         }
         Ok(slot.as_mut().expect("loaded above"))
     }

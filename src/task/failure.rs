@@ -1,12 +1,12 @@
 //! Why a throw failed, from its outcome and its scene: what a report needs to tell a policy that
 //! misjudges distance from one that the obstacles or the object's own bounce defeat.
 use super::outcome::ThrowOutcome;
-use super::scene::{BASKET_OUTER_HALF, Scene};
+use super::scene::Scene;
 use serde::Serialize;
 
-/// An obstacle contact this close to the basket's centre (horizontally) counts as "near the
-/// basket": the basket's outer half-width plus an obstacle's half-width (0.2 m).
-pub const NEAR_BASKET: f64 = BASKET_OUTER_HALF + 0.2;
+/// An obstacle contact within the basket's outer half-width plus this much of the basket's centre
+/// (horizontally) counts as "near the basket": an obstacle's half-width.
+pub const NEAR_OBSTACLE_REACH: f64 = 0.2;
 /// Touching the gripper for longer than this after release counts as being clipped by it.
 pub const CLIPPED_AFTER: f64 = 0.02;
 
@@ -72,7 +72,7 @@ pub fn classify(o: &ThrowOutcome, scene: &Scene) -> Option<Failure> {
     if o.collision {
         return Some(match &o.first_obstacle_contact {
             None => Failure::ArmHitObstacle,
-            Some(p) if scene.basket_distance(p.pos) <= NEAR_BASKET => Failure::HitObstacleNearBasket,
+            Some(p) if scene.basket_distance(p.pos) <= scene.basket_outer_half() + NEAR_OBSTACLE_REACH => Failure::HitObstacleNearBasket,
             Some(_) => Failure::HitObstacleInFlight,
         });
     }

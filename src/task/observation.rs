@@ -105,7 +105,7 @@ mod tests {
     #[test]
     fn epr_orders_obstacles_by_distance_from_the_base() {
         let o = |x: f64, y: f64| Obstacle { centre: [x, y, 0.3], half_size: [0.1, 0.1, 0.3] };
-        let scene = Scene { basket: [1.5, 0.3, 0.0], obstacles: vec![o(2.0, 0.0), o(1.0, 0.2), o(1.5, -0.4)] };
+        let scene = Scene::new([1.5, 0.3, 0.0], vec![o(2.0, 0.0), o(1.0, 0.2), o(1.5, -0.4)]);
         let v = epr(&DEMO, HELD, &scene, false);
         let d: Vec<f64> = (0..3).map(|k| v[13 + 6 * k + 3]).collect();
         assert!(d[0] < d[1] && d[1] < d[2], "{d:?}");

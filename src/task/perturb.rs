@@ -24,6 +24,7 @@ pub fn draw(cfg: &PerturbConfig, seed: u64, scene: &Scene, observed: &mut Scene)
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ SALT);
     // Copy in place: a reset allocates nothing once the scene holds every slot.
     observed.basket = scene.basket;
+    observed.basket_scale = scene.basket_scale;
     observed.obstacles.clear();
     observed.obstacles.extend_from_slice(&scene.obstacles);
     if cfg.depth_noise_per_m2 > 0.0 {
@@ -54,7 +55,7 @@ mod tests {
     use crate::task::scene::Obstacle;
 
     fn scene() -> Scene {
-        Scene { basket: [1.7, 0.4, 0.0], obstacles: vec![Obstacle { centre: [1.2, 0.0, 0.35], half_size: [0.2, 0.2, 0.35] }] }
+        Scene::new([1.7, 0.4, 0.0], vec![Obstacle { centre: [1.2, 0.0, 0.35], half_size: [0.2, 0.2, 0.35] }])
     }
 
     #[test]

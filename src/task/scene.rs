@@ -8,8 +8,9 @@ use serde::{Deserialize, Serialize};
 
 /// Inner half-size of the basket (mjcf/scene.xml): 0.45 x 0.45 x 0.25 m inside.
 pub const BASKET_INNER_HALF: [f64; 3] = [0.225, 0.225, 0.125];
-/// Outer half-footprint of the basket (walls included).
-pub const BASKET_OUTER_HALF: f64 = 0.245;
+/// Its walls' thickness; the outer half-footprint is the inner half-width plus one wall.
+pub const BASKET_WALL: f64 = 0.02;
+pub const BASKET_OUTER_HALF: f64 = BASKET_INNER_HALF[0] + BASKET_WALL;
 /// Height of the basket's inner floor (top of its 20 mm bottom plate) and rim.
 pub const BASKET_FLOOR_Z: f64 = 0.02;
 pub const BASKET_RIM_Z: f64 = 0.27;
@@ -33,25 +34,49 @@ pub struct Scene {
     /// Basket position: the centre of its floor footprint, on the floor (z = 0).
     pub basket: [f64; 3],
     pub obstacles: Vec<Obstacle>,
+    /// The basket's width relative to the model's 0.45 m (`scene.basket_scale`; its height stays).
+    #[serde(default = "unit_scale")]
+    pub basket_scale: f64,
+}
+
+fn unit_scale() -> f64 {
+    1.0
 }
 
 impl Scene {
     /// A scene with no obstacles yet and room for every slot, so later draws do not allocate.
     pub fn empty() -> Scene {
-        Scene { basket: [0.0; 3], obstacles: Vec::with_capacity(OBSTACLE_SLOTS) }
+        Scene { basket: [0.0; 3], obstacles: Vec::with_capacity(OBSTACLE_SLOTS), basket_scale: 1.0 }
+    }
+
+    /// A scene of the model's own basket.
+    pub fn new(basket: [f64; 3], obstacles: Vec<Obstacle>) -> Scene {
+        Scene { basket, obstacles, basket_scale: 1.0 }
+    }
+
+    /// The basket's inner half-size (m): its width scaled, its height as modelled.
+    pub fn basket_inner_half(&self) -> [f64; 3] {
+        [BASKET_INNER_HALF[0] * self.basket_scale, BASKET_INNER_HALF[1] * self.basket_scale, BASKET_INNER_HALF[2]]
+    }
+
+    /// The basket's outer half-footprint (m), walls included.
+    pub fn basket_outer_half(&self) -> f64 {
+        BASKET_INNER_HALF[0] * self.basket_scale + BASKET_WALL
     }
 
     /// True if the point lies inside the basket's inner box.
     pub fn inside_basket(&self, p: [f64; 3]) -> bool {
-        (p[0] - self.basket[0]).abs() <= BASKET_INNER_HALF[0]
-            && (p[1] - self.basket[1]).abs() <= BASKET_INNER_HALF[1]
+        let inner = self.basket_inner_half();
+        (p[0] - self.basket[0]).abs() <= inner[0]
+            && (p[1] - self.basket[1]).abs() <= inner[1]
             && p[2] >= BASKET_FLOOR_Z
             && p[2] <= BASKET_RIM_Z
     }
 
     /// True if the point lies over the basket's outer footprint.
     pub fn over_basket(&self, p: [f64; 3]) -> bool {
-        (p[0] - self.basket[0]).abs() <= BASKET_OUTER_HALF && (p[1] - self.basket[1]).abs() <= BASKET_OUTER_HALF
+        let outer = self.basket_outer_half();
+        (p[0] - self.basket[0]).abs() <= outer && (p[1] - self.basket[1]).abs() <= outer
     }
 
     /// Horizontal distance from a point to the basket centre (the paper's d_g, as in the EPR's d).
@@ -61,7 +86,7 @@ impl Scene {
 
     /// The same basket with no obstacles.
     pub fn without_obstacles(&self) -> Scene {
-        Scene { basket: self.basket, obstacles: Vec::new() }
+        Scene { basket: self.basket, obstacles: Vec::new(), basket_scale: self.basket_scale }
     }
 }
 
@@ -87,6 +112,7 @@ pub fn sample_into(cfg: &SceneConfig, n: usize, held_object: [f64; 3], rng: &mut
     }
     // Greedy placement can paint itself into a corner; then start the obstacles over, and now and
     // then draw the basket again too (a few basket positions leave no room for many obstacles).
+    scene.basket_scale = cfg.basket_scale;
     for attempt in 0..RESTARTS {
         if attempt % BASKET_REDRAW_EVERY == 0 {
             scene.basket = [rng.gen_range(cfg.basket_x[0]..=cfg.basket_x[1]), rng.gen_range(cfg.basket_y[0]..=cfg.basket_y[1]), 0.0];
@@ -99,7 +125,8 @@ pub fn sample_into(cfg: &SceneConfig, n: usize, held_object: [f64; 3], rng: &mut
 }
 
 fn place_obstacles(cfg: &SceneConfig, n: usize, held_object: [f64; 3], rng: &mut impl Rng, scene: &mut Scene) -> bool {
-    let basket_fp = footprint(scene.basket, [BASKET_OUTER_HALF, BASKET_OUTER_HALF, 0.0]);
+    let outer = scene.basket_outer_half();
+    let basket_fp = footprint(scene.basket, [outer, outer, 0.0]);
     scene.obstacles.clear();
     for _ in 0..n {
         let mut placed = false;
