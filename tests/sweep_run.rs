@@ -100,6 +100,15 @@ fn a_killed_sweep_continues_to_the_same_result() {
     assert_eq!(&rows[0][col("paper_success")], "0.95", "SAC, EPR, milk, 0 obstacles in the paper's Table I");
     assert_eq!(&rows[0][col("grid")], "", "EPR has no grid");
     assert_eq!(&rows[0][col("test_seed")], "700000000");
+    // Every failed test throw is counted under exactly one cause.
+    let causes: Vec<usize> = header.iter().enumerate().filter(|(_, h)| h.starts_with("failed_")).map(|(i, _)| i).collect();
+    assert_eq!(causes.len(), 9, "{header:?}");
+    for r in &rows {
+        let episodes: usize = r[col("episodes")].parse().unwrap();
+        let failed = episodes - (r[col("success_rate")].parse::<f64>().unwrap() * episodes as f64).round() as usize;
+        let counted: usize = causes.iter().map(|&i| r[i].parse::<usize>().unwrap()).sum();
+        assert_eq!(counted, failed, "{r:?}");
+    }
     // The Table I report from that CSV: both seeds' mean beside the paper's 0.95.
     let report = killed.join("table1");
     let out = bin().args(["report", "table1", "--csv", csv_path.to_str().unwrap(), "--out", report.to_str().unwrap()]).output().unwrap();
@@ -111,6 +120,7 @@ fn a_killed_sweep_continues_to_the_same_result() {
     let entry = format!("| SAC | 0 | {:.2} [{lo:.2}–{hi:.2}] · 0.95 ({diff}) |", (s[0] + s[1]) / 2.0);
     assert!(md.contains(&entry), "{entry} not in\n{md}");
     assert!(report.join("table1.png").exists() && report.join("table1.csv").exists());
+    assert!(std::fs::read_to_string(report.join("failures.md")).unwrap().contains("| SAC | EPR | 0 |"));
     // A second run finds everything done and trains nothing.
     let again = run(&sweep);
     assert!(String::from_utf8_lossy(&again.stdout).contains("2 of 2 cells done"), "{}", String::from_utf8_lossy(&again.stdout));

@@ -72,8 +72,10 @@ pub fn run(_cfg: Config, what: What) -> Result<()> {
             crate::pipeline::atomic_file::replace_atomically(&out.join("table1.md"), |tmp| Ok(std::fs::write(tmp, &md)?))?;
             table1::write_csv(&t, &out.join("table1.csv"))?;
             crate::report::heatmap::write_table1_png(&t, &out.join("table1.png"))?;
+            let failures = crate::experiments::failures::markdown(&crate::experiments::failures::tally(&crate::experiments::failures::read(&csv)?));
+            crate::pipeline::atomic_file::replace_atomically(&out.join("failures.md"), |tmp| Ok(std::fs::write(tmp, &failures)?))?;
             let filled = t.entries.iter().filter(|e| e.ours.is_some()).count();
-            say!("Table I: {filled} of {} entries from {} rows; table1.md, table1.csv and table1.png in {}", t.entries.len(), rows.len(), out.display())?;
+            say!("Table I: {filled} of {} entries from {} rows; table1.md, table1.csv, table1.png and failures.md in {}", t.entries.len(), rows.len(), out.display())?;
             if let Some(sweep) = sweep {
                 let n = seed_curves(&sweep, &out)?;
                 say!("learning curves of {n} configurations in {}", out.join("curves").display())?;

@@ -4,6 +4,7 @@ pub mod arcs;
 pub mod baseline;
 pub mod bench;
 pub mod drop;
+pub mod failures;
 pub mod fidelity;
 pub mod oracle;
 pub mod parallel;

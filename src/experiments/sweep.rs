@@ -8,6 +8,7 @@
 use crate::config::Config;
 use crate::learning::hyper::Algo;
 use crate::pipeline::settings::{Obstacles, Repr};
+use crate::task::failure::Failure;
 use crate::task::objects::ObjectKind;
 use anyhow::{Context, Result, bail, ensure};
 use serde::{Deserialize, Serialize};
@@ -446,6 +447,16 @@ pub struct CollectRow {
     pub steps_to_paper_milk: Option<u64>,
     pub validation_seed: u64,
     pub test_seed: u64,
+    /// Failed test throws per cause (`task::failure`, in its order).
+    pub failed_invalid: usize,
+    pub failed_arm_hit_obstacle: usize,
+    pub failed_hit_obstacle_in_flight: usize,
+    pub failed_hit_obstacle_near_basket: usize,
+    pub failed_clipped_by_gripper: usize,
+    pub failed_bounced_or_rolled_out: usize,
+    pub failed_short: usize,
+    pub failed_long: usize,
+    pub failed_wide: usize,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -489,6 +500,7 @@ pub fn collect(spec: &SweepSpec, paper: &BTreeMap<(String, usize, String, String
         };
         for g in crate::pipeline::run_dir::read_grid_csv(&dir.join(EVALUATION_FILE))? {
             let object = g.object;
+            let failed = |cause: Failure| g.failures.get(cause.name()).copied().unwrap_or(0);
             rows.push(CollectRow {
                 cell: cell.id.clone(),
                 algorithm: cell.algo.name(),
@@ -512,6 +524,15 @@ pub fn collect(spec: &SweepSpec, paper: &BTreeMap<(String, usize, String, String
                 steps_to_paper_milk: paper_milk.and_then(first_reaching),
                 validation_seed: spec.validation_seed,
                 test_seed: spec.test_seed,
+                failed_invalid: failed(Failure::Invalid),
+                failed_arm_hit_obstacle: failed(Failure::ArmHitObstacle),
+                failed_hit_obstacle_in_flight: failed(Failure::HitObstacleInFlight),
+                failed_hit_obstacle_near_basket: failed(Failure::HitObstacleNearBasket),
+                failed_clipped_by_gripper: failed(Failure::ClippedByGripper),
+                failed_bounced_or_rolled_out: failed(Failure::BouncedOrRolledOut),
+                failed_short: failed(Failure::Short),
+                failed_long: failed(Failure::Long),
+                failed_wide: failed(Failure::Wide),
             });
         }
     }

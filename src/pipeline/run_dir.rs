@@ -101,8 +101,6 @@ pub struct GridCell {
     pub throws: Vec<Episode>,
 }
 
-/// The run's policy (or, with `demo`, the demonstration kernel a = 0) on `episodes` scenes from
-/// `seed` per (object, obstacle count). An EPR policy reads only the count it was trained on.
 /// The real robot's conditions an evaluation can impose on a run (`eval --perturb FILE`): its
 /// error sources and, optionally, another basket width. A file holds `{"perturb": {…}}` and/or
 /// `{"scene": {"basket_scale": 1.5}}`, nothing else.
@@ -136,6 +134,8 @@ impl RealRobot {
     }
 }
 
+/// The run's policy (or, with `demo`, the demonstration kernel a = 0) on `episodes` scenes from
+/// `seed` per (object, obstacle count). An EPR policy reads only the count it was trained on.
 /// `real_robot`, when given, replaces the run's own error sources (`eval --perturb`).
 pub fn evaluate_grid(
     dir: &Path,
@@ -200,12 +200,27 @@ struct GridCsvRow {
     mean_reward: f64,
 }
 
-/// Reads a grid CSV written by `write_grid_csv`; a malformed file is an error naming it.
+/// Reads a grid CSV written by `write_grid_csv`, its failure counts included (files from before
+/// those columns read as none); a malformed file is an error naming it.
 pub fn read_grid_csv(path: &Path) -> Result<Vec<GridCell>> {
     let mut r = csv::Reader::from_path(path).with_context(|| format!("cannot read {}", path.display()))?;
-    r.deserialize::<GridCsvRow>()
-        .map(|row| {
-            let g = row.map_err(|e| anyhow::anyhow!("{} is corrupt: {e}", path.display()))?;
+    let corrupt = |e: &dyn std::fmt::Display| anyhow::anyhow!("{} is corrupt: {e}", path.display());
+    let headers = r.headers().map_err(|e| corrupt(&e))?.clone();
+    let cause_columns: Vec<(&'static str, usize)> = crate::task::failure::Failure::ALL
+        .iter()
+        .filter_map(|f| headers.iter().position(|h| h == format!("failed_{}", f.name())).map(|i| (f.name(), i)))
+        .collect();
+    r.records()
+        .map(|record| {
+            let record = record.map_err(|e| corrupt(&e))?;
+            let g: GridCsvRow = record.deserialize(Some(&headers)).map_err(|e| corrupt(&e))?;
+            let mut failures = std::collections::BTreeMap::new();
+            for &(cause, i) in &cause_columns {
+                let field = record.get(i).unwrap_or("");
+                if !field.is_empty() {
+                    failures.insert(cause, field.parse::<usize>().map_err(|e| corrupt(&format!("failed_{cause} '{field}': {e}")))?);
+                }
+            }
             Ok(GridCell {
                 object: g.object.parse().with_context(|| format!("{} is corrupt", path.display()))?,
                 obstacles: g.obstacles,
@@ -214,7 +229,7 @@ pub fn read_grid_csv(path: &Path) -> Result<Vec<GridCell>> {
                 ci95: [g.ci95_lo, g.ci95_hi],
                 collision_rate: g.collision_rate,
                 mean_reward: g.mean_reward,
-                failures: Default::default(),
+                failures,
                 throws: Vec::new(),
             })
         })

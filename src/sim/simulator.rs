@@ -8,6 +8,10 @@ use std::path::Path;
 /// Where unused obstacle slots and, during kinematic checks, the basket wait: under the floor,
 /// far away. Mocap bodies collide with nothing static, so parked bodies cost no contacts.
 const PARKED_Z: f64 = -5.0;
+/// The basket as mjcf/scene.xml models it: 0.45 m wide inside (half-width 0.225 m), 20 mm walls
+/// and bottom, 0.25 m high inside.
+pub const BASKET_INNER_HALF_WIDTH: f64 = 0.225;
+pub const BASKET_WALL: f64 = 0.02;
 const PARKED_X: f64 = 20.0;
 
 /// What the contacts of the current step show.
@@ -316,9 +320,9 @@ impl Simulator {
 /// volumes and inertias itself): the inner box grows by `scale`, walls stay 20 mm thick and
 /// 0.25 m high (mjcf/scene.xml's layout: a bottom plate and four walls around it).
 fn widen_basket(spec: &mut MjSpec, scale: f64) -> Result<()> {
-    const INNER: f64 = 0.225;
-    const WALL: f64 = 0.01;
-    let inner = INNER * scale;
+    // Half the wall's thickness: geom sizes are half-sizes.
+    const WALL: f64 = BASKET_WALL / 2.0;
+    let inner = BASKET_INNER_HALF_WIDTH * scale;
     // (geom, its new half-size in x and y, the axis its centre moves along and its new offset)
     let layout = [
         ("basket_bottom", [inner + 2.0 * WALL, inner + 2.0 * WALL], None),

@@ -1,16 +1,15 @@
 //! Random scenes: a basket placed uniformly in its region and 0–N box obstacles on the floor,
 //! none overlapping another, the basket, the held object, the robot or the table.
 use crate::config::SceneConfig;
-use crate::sim::OBSTACLE_SLOTS;
+use crate::sim::{BASKET_INNER_HALF_WIDTH, BASKET_WALL, OBSTACLE_SLOTS};
 use anyhow::{Result, bail};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-/// Inner half-size of the basket (mjcf/scene.xml): 0.45 x 0.45 x 0.25 m inside.
-pub const BASKET_INNER_HALF: [f64; 3] = [0.225, 0.225, 0.125];
-/// Its walls' thickness; the outer half-footprint is the inner half-width plus one wall.
-pub const BASKET_WALL: f64 = 0.02;
-pub const BASKET_OUTER_HALF: f64 = BASKET_INNER_HALF[0] + BASKET_WALL;
+/// Inner half-size of the model's basket (mjcf/scene.xml): 0.45 x 0.45 x 0.25 m inside; the
+/// outer half-footprint adds one wall.
+pub const BASKET_INNER_HALF: [f64; 3] = [BASKET_INNER_HALF_WIDTH, BASKET_INNER_HALF_WIDTH, 0.125];
+pub const BASKET_OUTER_HALF: f64 = BASKET_INNER_HALF_WIDTH + BASKET_WALL;
 /// Height of the basket's inner floor (top of its 20 mm bottom plate) and rim.
 pub const BASKET_FLOOR_Z: f64 = 0.02;
 pub const BASKET_RIM_Z: f64 = 0.27;
