@@ -195,3 +195,25 @@ fn sweep_emit_slurm_writes_the_array_for_table_one_and_refuses_bad_input() {
     assert_fails_naming(&["sweep", "emit", "slurm", "configs/sweeps/nope.json"], "cannot read sweep");
     assert_fails_naming(&["sweep", "emit", "slurm", "configs/sweeps/table1.json", "--dir", dir.to_str().unwrap(), "--time", "soon"], "not a SLURM time");
 }
+
+#[test]
+fn eval_perturb_files_are_checked() {
+    let run = "results/runs/sac_epr_milk_k3";
+    let unknown = tmp("perturb_unknown.json");
+    std::fs::write(&unknown, r#"{"perturb": {"depth_noise": 0.001}}"#).unwrap();
+    let wide = tmp("perturb_wide.json");
+    std::fs::write(&wide, r#"{"scene": {"basket_scale": 9}}"#).unwrap();
+    let csv = tmp("perturb_grid.csv");
+    let args = |f: &std::path::Path| -> Vec<String> {
+        ["eval", "--run", run, "--obstacles", "3", "--episodes", "2", "--csv", csv.to_str().unwrap(), "--perturb", f.to_str().unwrap()].map(String::from).to_vec()
+    };
+    let a = args(&unknown);
+    assert_fails_naming(&a.iter().map(String::as_str).collect::<Vec<_>>(), "unknown field `depth_noise`");
+    let a = args(&wide);
+    assert_fails_naming(&a.iter().map(String::as_str).collect::<Vec<_>>(), "basket_scale");
+    let a = args(std::path::Path::new("configs/perturb/no_such_file.json"));
+    assert_fails_naming(&a.iter().map(String::as_str).collect::<Vec<_>>(), "no_such_file.json");
+    // A real one runs.
+    let out = safethrow(&args(std::path::Path::new("configs/perturb/real_robot_wide_basket.json")).iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+}
