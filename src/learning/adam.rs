@@ -1,5 +1,7 @@
 //! Adam without weight decay, as torch.optim.Adam (β = (0.9, 0.999), ε = 1e-8): the update runs in
-//! one fused pass over each parameter, and its moments are plain state that checkpoints save.
+//! one fused pass over each parameter, in place, and its moments are plain state that checkpoints
+//! save.
+use super::inplace;
 use super::params::ParamSet;
 use anyhow::{Context, Result};
 use candle_core::backprop::GradStore;
@@ -40,20 +42,22 @@ impl Adam {
         }
         for (i, var) in params.vars.iter().enumerate() {
             let Some(g) = grads.get(var.as_tensor()) else { continue };
-            let g = g.flatten_all()?.to_vec1::<f32>()?;
-            if let Some(seen) = self.last_grads.as_mut() {
-                seen.insert(params.names[i].clone(), g.clone());
-            }
-            let mut theta = var.as_tensor().flatten_all()?.to_vec1::<f32>()?;
-            anyhow::ensure!(g.len() == theta.len() && theta.len() == self.m[i].len(), "gradient and parameter sizes differ");
-            // Zipped iterators carry no bounds checks, so this loop vectorises (it runs over
-            // every parameter on every update: 2.4 M of them for the PFR networks).
-            for (((t, m), v), &g) in theta.iter_mut().zip(self.m[i].iter_mut()).zip(self.v[i].iter_mut()).zip(&g) {
-                *m = b1 * *m + (1.0 - b1) * g;
-                *v = b2 * *v + (1.0 - b2) * g * g;
-                *t -= step_size * *m / (v.sqrt() / bc2_sqrt + eps);
-            }
-            var.set(&Tensor::from_vec(theta, var.shape(), &Device::Cpu)?)?;
+            let (m, v) = (&mut self.m[i], &mut self.v[i]);
+            let seen = self.last_grads.as_mut();
+            inplace::read(g, |g| -> Result<()> {
+                if let Some(seen) = seen {
+                    seen.insert(params.names[i].clone(), g.to_vec());
+                }
+                anyhow::ensure!(g.len() == m.len() && var.elem_count() == m.len(), "gradient and parameter sizes differ");
+                inplace::rewrite(var.as_tensor(), |theta| {
+                    // Zipped iterators carry no bounds checks, so this loop vectorises.
+                    for (((t, m), v), &g) in theta.iter_mut().zip(m.iter_mut()).zip(v.iter_mut()).zip(g) {
+                        *m = b1 * *m + (1.0 - b1) * g;
+                        *v = b2 * *v + (1.0 - b2) * g * g;
+                        *t -= step_size * *m / (v.sqrt() / bc2_sqrt + eps);
+                    }
+                })
+            })??;
         }
         Ok(())
     }

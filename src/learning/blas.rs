@@ -1,8 +1,8 @@
 //! Matrix products for the fused dense layer: Intel MKL's cblas_sgemm when `scripts/setup_mkl.sh`
 //! has put MKL into `.mkl/lib` (loaded at run time with dlopen, so nothing links against it),
 //! otherwise the `gemm` kernels candle itself uses. `SAFETHROW_BLAS=gemm` forces the latter.
-//! MKL runs its sequential layer (one thread: the other core belongs to the simulation workers);
-//! gemm splits large products over the learner's threads.
+//! MKL runs its sequential layer and a large product is split here into one block of rows per
+//! learner thread (rayon's pool, sized by `train.learner_threads`); gemm splits its own.
 use std::cell::RefCell;
 use std::ffi::{CString, c_char, c_int, c_void};
 use std::sync::OnceLock;
@@ -110,37 +110,97 @@ fn transposed(op: &Operand, inner: usize) -> bool {
     !(op.cs == 1 && op.rs >= inner)
 }
 
-/// dst[m×n] (row-major, overwritten) = lhs[m×k] · rhs[k×n].
+/// The learner's thread count (rayon's global pool, which `train.learner_threads` sizes).
+pub fn threads() -> usize {
+    candle_core::utils::get_num_threads()
+}
+
+/// Gives the learner's arithmetic `n` threads: rayon's pool (our products and convolutions).
+/// candle's own element-wise pool stays at the calling thread alone: its spinning workers took
+/// the cores the products needed (SAC-PFR15 on 2 threads: 73 ms per update with it, 60 without).
+///
+/// # Safety
+/// Call before any other thread of this process exists (it sets environment variables).
+pub unsafe fn set_learner_threads(n: usize) {
+    // SAFETY: the caller guarantees no other thread reads the environment meanwhile.
+    unsafe {
+        std::env::set_var("RAYON_NUM_THREADS", n.max(1).to_string());
+        std::env::set_var("CANDLE_NUM_THREADS", "1");
+    }
+}
+
+/// Below this many FLOPs a product runs on one thread: splitting costs more than it saves.
+const PARALLEL_FLOPS: usize = 4_000_000;
+
+/// dst[m×n] (row-major, overwritten) = lhs[m×k] · rhs[k×n], on the learner's threads.
 pub fn matmul(dst: &mut [f32], m: usize, n: usize, k: usize, lhs: Operand, rhs: Operand) {
-    assert!(dst.len() >= m * n, "matmul: destination too small");
+    record(ProductShape { m, n, k, lhs_transposed: transposed(&lhs, k), rhs_transposed: transposed(&rhs, n) });
+    product(dst, n, m, n, k, lhs, rhs, false, threads());
+}
+
+/// Notes a product for `record_products` (ops that run their products in pieces note the whole
+/// product once, so the floor stays that of the mathematics, not of our blocking).
+pub fn record(shape: ProductShape) {
     RECORDED.with(|r| {
         if let Some(v) = r.borrow_mut().as_mut() {
-            v.push(ProductShape { m, n, k, lhs_transposed: transposed(&lhs, k), rhs_transposed: transposed(&rhs, n) });
+            v.push(shape);
         }
     });
-    if let Some(mkl) = MKL.get_or_init(load_mkl) {
-        // Row-major unless the row stride is 1 and the column stride spans a row (a vector has
-        // both strides 1, and then its layout is whichever its length admits).
-        let (ta, lda) = if !transposed(&lhs, k) { (CBLAS_NO_TRANS, lhs.rs) } else { (CBLAS_TRANS, lhs.cs.max(m)) };
-        let (tb, ldb) = if !transposed(&rhs, n) { (CBLAS_NO_TRANS, rhs.rs) } else { (CBLAS_TRANS, rhs.cs.max(k)) };
-        // SAFETY: row-major operands of the stated shapes and leading dimensions lie inside the
-        // slices (the callers check the shapes), and dst does not alias them.
-        unsafe {
-            (mkl.sgemm)(CBLAS_ROW_MAJOR, ta, tb, m as c_int, n as c_int, k as c_int, 1.0, lhs.data.as_ptr(), lda.max(1) as c_int, rhs.data.as_ptr(), ldb.max(1) as c_int, 0.0, dst.as_mut_ptr(), n.max(1) as c_int);
-        }
-        return;
+}
+
+/// dst (row stride `ldd`) = lhs · rhs, or += when `accumulate`; unrecorded; split into row blocks
+/// over `threads` when large enough.
+#[allow(clippy::too_many_arguments)]
+pub fn product(dst: &mut [f32], ldd: usize, m: usize, n: usize, k: usize, lhs: Operand, rhs: Operand, accumulate: bool, threads: usize) {
+    assert!(m == 0 || dst.len() >= (m - 1) * ldd + n, "matmul: destination too small");
+    let Some(mkl) = MKL.get_or_init(load_mkl) else {
+        return gemm_product(dst, ldd, m, n, k, lhs, rhs, accumulate, threads);
+    };
+    let blocks = if 2 * m * n * k > PARALLEL_FLOPS { threads.min(m / 16).max(1) } else { 1 };
+    if blocks == 1 {
+        return mkl_product(mkl, dst, ldd, m, n, k, lhs, rhs, accumulate);
     }
-    let threads = candle_core::utils::get_num_threads();
-    // Splitting small products costs more in synchronisation than it saves.
-    let par = if threads > 1 && 2 * m * n * k > 4_000_000 { gemm::Parallelism::Rayon(threads) } else { gemm::Parallelism::None };
-    // SAFETY: as above; gemm reads element (i, j) at i·rs + j·cs.
+    // Static blocks: the same rows go to the same thread every time, so results do not depend
+    // on scheduling.
+    let rows = m.div_ceil(blocks);
+    rayon::scope(|s| {
+        let mut rest = dst;
+        for i0 in (0..m).step_by(rows) {
+            let mr = rows.min(m - i0);
+            let (mine, tail) = rest.split_at_mut((mr * ldd).min(rest.len()));
+            rest = tail;
+            let lhs = Operand { data: &lhs.data[i0 * lhs.rs..], ..lhs };
+            s.spawn(move |_| mkl_product(mkl, mine, ldd, mr, n, k, lhs, rhs, accumulate));
+        }
+    });
+}
+
+#[allow(clippy::too_many_arguments)]
+fn mkl_product(mkl: &Mkl, dst: &mut [f32], ldd: usize, m: usize, n: usize, k: usize, lhs: Operand, rhs: Operand, accumulate: bool) {
+    // Row-major unless the row stride is 1 and the column stride spans a row (a vector has
+    // both strides 1, and then its layout is whichever its length admits).
+    let (ta, lda) = if !transposed(&lhs, k) { (CBLAS_NO_TRANS, lhs.rs) } else { (CBLAS_TRANS, lhs.cs.max(m)) };
+    let (tb, ldb) = if !transposed(&rhs, n) { (CBLAS_NO_TRANS, rhs.rs) } else { (CBLAS_TRANS, rhs.cs.max(k)) };
+    let beta = if accumulate { 1.0 } else { 0.0 };
+    // SAFETY: row-major operands of the stated shapes and leading dimensions lie inside the
+    // slices (the callers check the shapes), and dst does not alias them.
+    unsafe {
+        (mkl.sgemm)(CBLAS_ROW_MAJOR, ta, tb, m as c_int, n as c_int, k as c_int, 1.0, lhs.data.as_ptr(), lda.max(1) as c_int, rhs.data.as_ptr(), ldb.max(1) as c_int, beta, dst.as_mut_ptr(), ldd.max(1) as c_int);
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn gemm_product(dst: &mut [f32], ldd: usize, m: usize, n: usize, k: usize, lhs: Operand, rhs: Operand, accumulate: bool, threads: usize) {
+    let par = if threads > 1 && 2 * m * n * k > PARALLEL_FLOPS { gemm::Parallelism::Rayon(threads) } else { gemm::Parallelism::None };
+    // SAFETY: as above; gemm reads element (i, j) at i·rs + j·cs and computes
+    // dst = alpha·dst + beta·lhs·rhs, reading dst only when asked to.
     unsafe {
         gemm::gemm(
             m, n, k,
-            dst.as_mut_ptr(), 1, n as isize, false,
+            dst.as_mut_ptr(), 1, ldd as isize, accumulate,
             lhs.data.as_ptr(), lhs.cs as isize, lhs.rs as isize,
             rhs.data.as_ptr(), rhs.cs as isize, rhs.rs as isize,
-            0.0, 1.0, false, false, false, par,
+            1.0, 1.0, false, false, false, par,
         );
     }
 }
@@ -169,5 +229,20 @@ mod tests {
         matmul(&mut outer, m, n, 1, Operand { data: &a[..m], rs: 1, cs: 1 }, Operand { data: &b[..n], rs: 1, cs: 1 });
         assert_eq!(outer, (0..m * n).map(|ij| a[ij / n] * b[ij % n]).collect::<Vec<_>>());
         eprintln!("blas backend: {}", backend());
+    }
+
+    /// Split over threads and accumulating, a product equals one thread's (and a naive loop's).
+    #[test]
+    fn split_and_accumulated_products_match() {
+        let (m, n, k) = (200, 100, 120); // 4.8 MFLOP: above the splitting threshold
+        let a: Vec<f32> = (0..m * k).map(|i| ((i * 7) % 13) as f32 - 6.0).collect();
+        let b: Vec<f32> = (0..k * n).map(|i| ((i * 5) % 11) as f32 * 0.25).collect();
+        let start: Vec<f32> = (0..m * n).map(|i| (i % 3) as f32).collect();
+        let naive: Vec<f32> = (0..m * n).map(|ij| start[ij] + (0..k).map(|l| a[(ij / n) * k + l] * b[l * n + ij % n]).sum::<f32>()).collect();
+        for threads in [1, 2, 3] {
+            let mut out = start.clone();
+            product(&mut out, n, m, n, k, Operand { data: &a, rs: k, cs: 1 }, Operand { data: &b, rs: n, cs: 1 }, true, threads);
+            assert_eq!(out, naive, "{threads} threads");
+        }
     }
 }

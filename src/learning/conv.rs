@@ -1,11 +1,19 @@
-//! 3×3, stride-1, unpadded convolutions as im2col + one matmul, on NHWC images.
+//! 3×3, stride-1, unpadded convolutions on NHWC images, as one fused autograd node each:
+//! y = act(im2col(x)·W + b).
 //!
 //! candle's conv2d backward runs a nested-loop transposed convolution and always computes the
-//! input gradient, even for the raw image (toolchain notes: ~200 ms for the paper's two layers at
-//! batch 256). Here the first layer's columns come straight from the data (the image needs no
-//! gradient), and the second layer's im2col is a custom op whose backward is the matching col2im.
+//! input gradient (toolchain notes: ~200 ms for the paper's two layers at batch 256), and an
+//! im2col tensor in candle's graph costs, for the second layer at grid 15, 18 MB per pass plus a
+//! zero-filled gradient of the same size and its sum. Here the columns never leave the op: the
+//! batch is cut into blocks of images whose columns fit in the core's cache, built, multiplied and
+//! dropped block by block (again in the backward, where they give dW, and their gradient goes
+//! straight back onto the image by col2im). The blocks are shared statically over the learner's
+//! threads, each with its own dW, summed in a fixed order, so results do not depend on scheduling.
 //! Column layout: row (b, y, x) of the output, column (ky·3 + kx)·C + c.
-use candle_core::{CpuStorage, CustomOp1, Layout, Shape, Tensor};
+use super::blas::{self, Operand, ProductShape};
+use super::inplace::{slice as f32_slice, with_data};
+use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
+use std::ops::Range;
 
 pub const K: usize = 3;
 
@@ -14,11 +22,14 @@ pub fn out_side(side: usize) -> usize {
     side + 1 - K
 }
 
-/// im2col of a [B, H, W, C] image held in a slice: [B·Ho·Wo, 9·C].
-pub fn im2col(src: &[f32], b: usize, h: usize, w: usize, c: usize) -> Vec<f32> {
+/// Column values per block of images: 128 K floats (512 KB) stay in a Zen 4 or recent Intel L2.
+const BLOCK_FLOATS: usize = 128 * 1024;
+
+/// im2col of `b` [H, W, C] images held in a slice, appended to `out`: [B·Ho·Wo, 9·C].
+pub fn im2col_into(src: &[f32], b: usize, h: usize, w: usize, c: usize, out: &mut Vec<f32>) {
     let (ho, wo) = (out_side(h), out_side(w));
-    // Filled by appending, in output order: no zero-initialisation pass over the (large) result.
-    let mut out = Vec::with_capacity(b * ho * wo * K * K * c);
+    out.clear();
+    out.reserve(b * ho * wo * K * K * c);
     for n in 0..b {
         for y in 0..ho {
             for x in 0..wo {
@@ -30,14 +41,19 @@ pub fn im2col(src: &[f32], b: usize, h: usize, w: usize, c: usize) -> Vec<f32> {
             }
         }
     }
+}
+
+/// im2col of a [B, H, W, C] image: [B·Ho·Wo, 9·C].
+pub fn im2col(src: &[f32], b: usize, h: usize, w: usize, c: usize) -> Vec<f32> {
+    let mut out = Vec::new();
+    im2col_into(src, b, h, w, c, &mut out);
     out
 }
 
-/// col2im: sums each column entry back onto the pixel it was copied from (the adjoint of im2col).
-pub fn col2im(cols: &[f32], b: usize, h: usize, w: usize, c: usize) -> Vec<f32> {
+/// col2im: adds each column entry onto the pixel it was copied from (the adjoint of im2col).
+pub fn col2im_add(cols: &[f32], b: usize, h: usize, w: usize, c: usize, out: &mut [f32]) {
     let (ho, wo) = (out_side(h), out_side(w));
     let row = K * K * c;
-    let mut out = vec![0.0f32; b * h * w * c];
     for n in 0..b {
         for y in 0..ho {
             for x in 0..wo {
@@ -51,51 +67,179 @@ pub fn col2im(cols: &[f32], b: usize, h: usize, w: usize, c: usize) -> Vec<f32> 
             }
         }
     }
-    out
 }
 
-fn contiguous_f32<'a>(storage: &'a CpuStorage, layout: &Layout) -> candle_core::Result<&'a [f32]> {
-    let CpuStorage::F32(v) = storage else { candle_core::bail!("im2col expects f32") };
-    let Some((start, end)) = layout.contiguous_offsets() else { candle_core::bail!("im2col expects a contiguous tensor") };
-    Ok(&v[start..end])
+/// A fused 3×3 convolution over flattened NHWC images: x [B, h·w·c], W [9c, out], b [out] →
+/// y [B, ho·wo·out].
+#[derive(Debug, Clone, Copy)]
+pub struct Conv3x3 {
+    pub h: usize,
+    pub w: usize,
+    pub c: usize,
+    pub relu: bool,
+    pub threads: usize,
 }
 
-/// im2col on a [B, H, W, C] tensor, differentiable.
-pub struct Im2Col;
+/// Splits `b` images into one contiguous range per thread (static, so reproducible).
+fn thread_ranges(b: usize, threads: usize) -> Vec<Range<usize>> {
+    let t = threads.clamp(1, b.max(1));
+    (0..t).map(|i| i * b / t..(i + 1) * b / t).collect()
+}
 
-impl CustomOp1 for Im2Col {
+impl Conv3x3 {
+    fn out_row(&self, o: usize) -> usize {
+        out_side(self.h) * out_side(self.w) * o
+    }
+
+    fn in_row(&self) -> usize {
+        self.h * self.w * self.c
+    }
+
+    /// Images per block, and whether the batch is worth splitting over threads.
+    fn plan(&self, b: usize, o: usize) -> (usize, usize) {
+        let cols_per_image = out_side(self.h) * out_side(self.w) * K * K * self.c;
+        let per_block = (BLOCK_FLOATS / cols_per_image).max(1);
+        let flops = 2 * b * cols_per_image * o;
+        (per_block, if flops > 4_000_000 { self.threads } else { 1 })
+    }
+
+    /// Notes the whole-batch products for `bench floor`, one each: the forward's, dW's, dx's.
+    fn record(&self, b: usize, o: usize, [fwd, dw, dx]: [bool; 3]) {
+        let (m, k) = (b * out_side(self.h) * out_side(self.w), K * K * self.c);
+        let shapes = [(m, o, k, false, false), (k, o, m, true, false), (m, k, o, false, true)];
+        for ((m, n, k, lhs_transposed, rhs_transposed), _) in shapes.into_iter().zip([fwd, dw, dx]).filter(|(_, on)| *on) {
+            blas::record(ProductShape { m, n, k, lhs_transposed, rhs_transposed });
+        }
+    }
+}
+
+impl CustomOp3 for Conv3x3 {
     fn name(&self) -> &'static str {
-        "im2col3x3"
+        "conv3x3"
     }
 
-    fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
-        let &[b, h, w, c] = layout.dims() else { candle_core::bail!("im2col expects [B, H, W, C], got {:?}", layout.dims()) };
-        let cols = im2col(contiguous_f32(storage, layout)?, b, h, w, c);
-        Ok((CpuStorage::F32(cols), Shape::from((b * out_side(h) * out_side(w), K * K * c))))
+    fn cpu_fwd(&self, xs: &CpuStorage, xl: &Layout, ws: &CpuStorage, wl: &Layout, bs: &CpuStorage, bl: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
+        let (&[b, row], &[k, o]) = (xl.dims(), wl.dims()) else { candle_core::bail!("conv3x3: x must be [B, h·w·c] and W [9c, out]") };
+        if row != self.in_row() || k != K * K * self.c || bl.dims() != [o] {
+            candle_core::bail!("conv3x3 on {}×{}×{}: x {:?}, W {:?}, b {:?} do not fit", self.h, self.w, self.c, xl.dims(), wl.dims(), bl.dims());
+        }
+        let (x, wt, bias) = (f32_slice(xs, xl, "x")?, f32_slice(ws, wl, "W")?, f32_slice(bs, bl, "b")?);
+        self.record(b, o, [true, false, false]);
+        let (per_block, threads) = self.plan(b, o);
+        let out_row = self.out_row(o);
+        let mut y = vec![0.0f32; b * out_row];
+        let ranges = thread_ranges(b, threads);
+        let run = |_: usize, range: Range<usize>, y: &mut [f32]| {
+            let mut cols = Vec::new();
+            for (j, n0) in range.clone().step_by(per_block).enumerate() {
+                let nb = per_block.min(range.end - n0);
+                im2col_into(&x[n0 * row..(n0 + nb) * row], nb, self.h, self.w, self.c, &mut cols);
+                let yb = &mut y[j * per_block * out_row..][..nb * out_row];
+                let rows = nb * out_row / o;
+                blas::product(yb, o, rows, o, k, Operand { data: &cols, rs: k, cs: 1 }, Operand { data: wt, rs: o, cs: 1 }, false, 1);
+                for r in yb.chunks_exact_mut(o) {
+                    for (v, bv) in r.iter_mut().zip(bias) {
+                        *v = if self.relu { (*v + bv).max(0.0) } else { *v + bv };
+                    }
+                }
+            }
+        };
+        split_run(&mut y, out_row, &ranges, run);
+        Ok((CpuStorage::F32(y), Shape::from((b, out_row))))
     }
 
-    fn bwd(&self, arg: &Tensor, _res: &Tensor, grad_res: &Tensor) -> candle_core::Result<Option<Tensor>> {
-        let &[b, h, w, c] = arg.dims() else { candle_core::bail!("im2col backward: bad input shape") };
-        Ok(Some(grad_res.contiguous()?.apply_op1_no_bwd(&Col2Im { b, h, w, c })?))
+    fn bwd(&self, x: &Tensor, w: &Tensor, _b: &Tensor, res: &Tensor, grad: &Tensor) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
+        let (b, row) = x.dims2()?;
+        let (k, o) = w.dims2()?;
+        let (want_dw, want_dx) = (w.track_op(), x.track_op());
+        if !want_dw && !want_dx {
+            return Ok((None, None, None));
+        }
+        self.record(b, o, [false, want_dw, want_dx]);
+        let (dx, dw) = with_data(x, |xv| with_data(w, |wv| with_data(res, |yv| with_data(grad, |gv| Ok(self.backward(xv, wv, yv, gv, (b, k, o), want_dw, want_dx))))))?;
+        let dev = x.device();
+        let dx = dx.map(|dx| Tensor::from_vec(dx, (b, row), dev)).transpose()?;
+        let Some((dw, db)) = dw else { return Ok((dx, None, None)) };
+        Ok((dx, Some(Tensor::from_vec(dw, (k, o), dev)?), Some(Tensor::from_vec(db, o, dev)?)))
     }
 }
 
-struct Col2Im {
-    b: usize,
-    h: usize,
-    w: usize,
-    c: usize,
+type WeightGrads = (Vec<f32>, Vec<f32>);
+
+impl Conv3x3 {
+    /// dx (when wanted) and (dW, db) (when wanted) from the input, weights, output and the
+    /// output's gradient.
+    #[allow(clippy::too_many_arguments)]
+    fn backward(&self, xv: &[f32], wv: &[f32], yv: &[f32], g: &[f32], (b, k, o): (usize, usize, usize), want_dw: bool, want_dx: bool) -> (Option<Vec<f32>>, Option<WeightGrads>) {
+        let row = self.in_row();
+        let (per_block, threads) = self.plan(b, o);
+        let out_row = self.out_row(o);
+        let ranges = thread_ranges(b, threads);
+        let mut dx = if want_dx { vec![0.0f32; b * row] } else { Vec::new() };
+        let partials = std::sync::Mutex::new(vec![(Vec::new(), Vec::new()); ranges.len()]);
+        let run = |slot: usize, range: Range<usize>, dx: &mut [f32]| {
+            let (mut cols, mut gm) = (Vec::new(), Vec::new());
+            let mut dcols = vec![0.0f32; if want_dx { per_block * out_row / o * k } else { 0 }];
+            let (mut dw, mut db) = (vec![0.0f32; if want_dw { k * o } else { 0 }], vec![0.0f32; if want_dw { o } else { 0 }]);
+            for (j, n0) in range.clone().step_by(per_block).enumerate() {
+                let nb = per_block.min(range.end - n0);
+                let rows = nb * out_row / o;
+                let span = n0 * out_row..(n0 + nb) * out_row;
+                // ReLU passes the gradient where its output was positive (a select, not a branch).
+                gm.clear();
+                gm.extend(g[span.clone()].iter().zip(&yv[span]).map(|(g, y)| if !self.relu || *y > 0.0 { *g } else { 0.0 }));
+                if want_dw {
+                    im2col_into(&xv[n0 * row..(n0 + nb) * row], nb, self.h, self.w, self.c, &mut cols);
+                    // dW += colsᵀ·g: colsᵀ(i, r) = cols[r·k + i].
+                    blas::product(&mut dw, o, k, o, rows, Operand { data: &cols, rs: 1, cs: k }, Operand { data: &gm, rs: o, cs: 1 }, true, 1);
+                    for r in gm.chunks_exact(o) {
+                        for (d, v) in db.iter_mut().zip(r) {
+                            *d += v;
+                        }
+                    }
+                }
+                if want_dx {
+                    // dcols = g·Wᵀ, then back onto the images they came from.
+                    blas::product(&mut dcols, k, rows, k, o, Operand { data: &gm, rs: o, cs: 1 }, Operand { data: wv, rs: 1, cs: o }, false, 1);
+                    col2im_add(&dcols[..rows * k], nb, self.h, self.w, self.c, &mut dx[j * per_block * row..][..nb * row]);
+                }
+            }
+            partials.lock().unwrap_or_else(|e| e.into_inner())[slot] = (dw, db);
+        };
+        split_run(&mut dx, if want_dx { row } else { 0 }, &ranges, run);
+        if !want_dw {
+            return (want_dx.then_some(dx), None);
+        }
+        // Sum the threads' partial gradients in thread order.
+        let partials = partials.into_inner().unwrap_or_else(|e| e.into_inner());
+        let (mut dw, mut db) = (vec![0.0f32; k * o], vec![0.0f32; o]);
+        for (pw, pb) in &partials {
+            for (d, v) in dw.iter_mut().zip(pw) {
+                *d += v;
+            }
+            for (d, v) in db.iter_mut().zip(pb) {
+                *d += v;
+            }
+        }
+        (want_dx.then_some(dx), Some((dw, db)))
+    }
 }
 
-impl CustomOp1 for Col2Im {
-    fn name(&self) -> &'static str {
-        "col2im3x3"
+/// Runs `f(i, range i, dst's rows for it)` for each image range, each on its own thread when
+/// there are several. `row` is dst's length per image (0: dst is unused).
+fn split_run(dst: &mut [f32], row: usize, ranges: &[Range<usize>], f: impl Fn(usize, Range<usize>, &mut [f32]) + Sync) {
+    if ranges.len() == 1 {
+        return f(0, ranges[0].clone(), dst);
     }
-
-    fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
-        let img = col2im(contiguous_f32(storage, layout)?, self.b, self.h, self.w, self.c);
-        Ok((CpuStorage::F32(img), Shape::from((self.b, self.h, self.w, self.c))))
-    }
+    rayon::scope(|s| {
+        let mut rest = dst;
+        for (i, r) in ranges.iter().enumerate() {
+            let (mine, tail) = rest.split_at_mut(r.len() * row);
+            rest = tail;
+            let f = &f;
+            s.spawn(move |_| f(i, r.clone(), mine));
+        }
+    });
 }
 
 #[cfg(test)]
@@ -103,56 +247,72 @@ mod tests {
     use super::*;
     use candle_core::{Device, Var};
 
-    fn ramp(n: usize) -> Vec<f32> {
-        (0..n).map(|i| ((i * 37 % 11) as f32 - 5.0) / 7.0).collect()
+    fn ramp(n: usize, s: f32) -> Vec<f32> {
+        (0..n).map(|i| ((i * 37 % 11) as f32 - 5.0) * s).collect()
     }
 
-    /// The im2col convolution equals candle's conv2d (NCHW, OIHW weights) on the same numbers.
-    #[test]
-    fn matches_candle_conv2d() -> candle_core::Result<()> {
-        let (b, h, w, c, o) = (2, 6, 5, 3, 4);
-        let img = ramp(b * h * w * c);
-        let wt = ramp(K * K * c * o).iter().map(|v| v * 0.3).collect::<Vec<_>>(); // [(ky,kx,c), o]
-        let cols = Tensor::from_vec(im2col(&img, b, h, w, c), (b * 4 * 3, K * K * c), &Device::Cpu)?;
-        let ours = cols.matmul(&Tensor::from_vec(wt.clone(), (K * K * c, o), &Device::Cpu)?)?.reshape((b, 4, 3, o))?;
-        let nchw = Tensor::from_vec(img, (b, h, w, c), &Device::Cpu)?.permute((0, 3, 1, 2))?.contiguous()?;
-        let oihw = Tensor::from_vec(wt, (K, K, c, o), &Device::Cpu)?.permute((3, 2, 0, 1))?.contiguous()?;
-        let theirs = nchw.conv2d(&oihw, 0, 1, 1, 1)?.permute((0, 2, 3, 1))?;
-        let diff = (ours - theirs)?.abs()?.flatten_all()?.max(0)?.to_scalar::<f32>()?;
-        assert!(diff < 1e-5, "max difference {diff}");
-        Ok(())
+    fn max_diff(a: &Tensor, b: &Tensor) -> candle_core::Result<f32> {
+        (a - b)?.abs()?.flatten_all()?.max(0)?.to_scalar::<f32>()
     }
 
-    /// The custom backward equals the gradient of an explicit (differentiable) gather.
+    /// Values and all three gradients equal candle's conv2d + bias + ReLU (NCHW, OIHW weights),
+    /// on one thread and split over two, with blocks of one image and of several.
     #[test]
-    fn backward_is_the_adjoint() -> candle_core::Result<()> {
-        let (b, h, w, c) = (2, 5, 4, 2);
-        let x = Var::from_vec(ramp(b * h * w * c), (b, h, w, c), &Device::Cpu)?;
-        let cols = x.as_tensor().apply_op1(Im2Col)?;
-        let weights = Tensor::from_vec(ramp(cols.elem_count()), cols.shape(), &Device::Cpu)?;
-        let grads = (cols * &weights)?.sum_all()?.backward()?;
-        let ours = grads.get(x.as_tensor()).expect("gradient").flatten_all()?.to_vec1::<f32>()?;
-        // d/dx Σ cols·w = col2im(w) by definition; check it pointwise by brute force.
-        let wv = weights.flatten_all()?.to_vec1::<f32>()?;
-        let mut expect = vec![0.0f32; b * h * w * c];
+    fn matches_candle_conv2d_and_its_gradients() -> candle_core::Result<()> {
+        let dev = &Device::Cpu;
+        // 24 images of 20×19×4: blocks of 11 images, 9 MFLOP (above the threshold for threads).
+        let (b, h, w, c, o) = (24, 20, 19, 4, 16);
         let (ho, wo) = (out_side(h), out_side(w));
-        for n in 0..b {
-            for y in 0..ho {
-                for xx in 0..wo {
-                    for ky in 0..K {
-                        for kx in 0..K {
-                            for ch in 0..c {
-                                let col = ((n * ho + y) * wo + xx) * K * K * c + (ky * K + kx) * c + ch;
-                                expect[((n * h + y + ky) * w + xx + kx) * c + ch] += wv[col];
-                            }
-                        }
-                    }
-                }
+        let x = Var::from_vec(ramp(b * h * w * c, 0.14), (b, h * w * c), dev)?;
+        let wt = Var::from_vec(ramp(K * K * c * o, 0.04), (K * K * c, o), dev)?; // [(ky,kx,c), o]
+        let bias = Var::from_vec(ramp(o, 0.05), o, dev)?;
+        let weights = Tensor::from_vec(ramp(b * ho * wo * o, 0.3), (b, ho * wo * o), dev)?;
+        let nchw = x.as_tensor().reshape((b, h, w, c))?.permute((0, 3, 1, 2))?;
+        let oihw = wt.as_tensor().reshape((K, K, c, o))?.permute((3, 2, 0, 1))?;
+        let theirs = nchw.conv2d(&oihw, 0, 1, 1, 1)?.broadcast_add(&bias.as_tensor().reshape((1, o, 1, 1))?)?.relu()?;
+        let theirs = theirs.permute((0, 2, 3, 1))?.reshape((b, ho * wo * o))?;
+        let g2 = (&theirs * &weights)?.sum_all()?.backward()?;
+        for threads in [1, 2] {
+            let op = Conv3x3 { h, w, c, relu: true, threads };
+            assert!(op.plan(b, o).1 == threads && op.plan(b, o).0 < b, "the test must exercise threads and blocks");
+            let ours = x.as_tensor().apply_op3(wt.as_tensor(), bias.as_tensor(), op)?;
+            assert!(max_diff(&ours, &theirs)? < 1e-5, "{threads} threads: values differ");
+            let g1 = (&ours * &weights)?.sum_all()?.backward()?;
+            for v in [&x, &wt, &bias] {
+                let d = max_diff(g1.get(v.as_tensor()).expect("grad"), g2.get(v.as_tensor()).expect("grad"))?;
+                assert!(d < 1e-4, "{threads} threads: gradient differs by {d}");
             }
         }
-        for (a, e) in ours.iter().zip(&expect) {
-            assert!((a - e).abs() < 1e-5);
-        }
         Ok(())
+    }
+
+    /// Data inputs get no gradient, detached weights none either.
+    #[test]
+    fn skips_gradients_nobody_needs() -> candle_core::Result<()> {
+        let dev = &Device::Cpu;
+        let (h, w, c, o) = (5, 5, 2, 4);
+        let x = Var::from_vec(ramp(2 * h * w * c, 0.1), (2, h * w * c), dev)?;
+        let wt = Var::from_vec(ramp(K * K * c * o, 0.1), (K * K * c, o), dev)?;
+        let bias = Var::from_vec(ramp(o, 0.1), o, dev)?;
+        let op = Conv3x3 { h, w, c, relu: false, threads: 1 };
+        let g = x.as_tensor().detach().apply_op3(wt.as_tensor(), bias.as_tensor(), op)?.sum_all()?.backward()?;
+        assert!(g.get(wt.as_tensor()).is_some() && g.get(x.as_tensor()).is_none());
+        let g = x.as_tensor().apply_op3(&wt.as_detached_tensor(), &bias.as_detached_tensor(), op)?.sum_all()?.backward()?;
+        assert!(g.get(x.as_tensor()).is_some() && g.get(wt.as_tensor()).is_none());
+        Ok(())
+    }
+
+    /// col2im is im2col's adjoint: ⟨im2col(x), y⟩ = ⟨x, col2im(y)⟩.
+    #[test]
+    fn col2im_is_the_adjoint_of_im2col() {
+        let (b, h, w, c) = (2, 5, 4, 3);
+        let x = ramp(b * h * w * c, 0.3);
+        let cols = im2col(&x, b, h, w, c);
+        let y = ramp(cols.len(), 0.7).iter().map(|v| v + 0.1).collect::<Vec<_>>();
+        let mut back = vec![0.0f32; x.len()];
+        col2im_add(&y, b, h, w, c, &mut back);
+        let lhs: f64 = cols.iter().zip(&y).map(|(a, b)| (a * b) as f64).sum();
+        let rhs: f64 = x.iter().zip(&back).map(|(a, b)| (a * b) as f64).sum();
+        assert!((lhs - rhs).abs() < 1e-3 * lhs.abs().max(1.0), "{lhs} vs {rhs}");
     }
 }

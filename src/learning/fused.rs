@@ -3,26 +3,13 @@
 //! three nodes, and its backward allocates a zero tensor per edge and always computes every
 //! gradient; this one skips dx when x is data and dW, db when the weights are a detached view
 //! (the actor loss reads the critic that way), which halves the critic's share of that loss.
-use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Storage, Tensor};
 use super::blas::{Operand, matmul};
+use super::inplace::{slice, with_data};
+use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
 
 #[derive(Debug, Clone, Copy)]
 pub struct LinearOp {
     pub relu: bool,
-}
-
-fn slice<'a>(s: &'a CpuStorage, l: &Layout, what: &str) -> candle_core::Result<&'a [f32]> {
-    let CpuStorage::F32(v) = s else { candle_core::bail!("fused linear: {what} must be f32") };
-    let Some((a, b)) = l.contiguous_offsets() else { candle_core::bail!("fused linear: {what} must be contiguous") };
-    Ok(&v[a..b])
-}
-
-/// Runs `f` on the f32 data of a contiguous tensor without copying it.
-fn with_data<R>(t: &Tensor, f: impl FnOnce(&[f32]) -> candle_core::Result<R>) -> candle_core::Result<R> {
-    let t = t.contiguous()?;
-    let (storage, layout) = t.storage_and_layout();
-    let Storage::Cpu(s) = &*storage else { candle_core::bail!("fused linear runs on the CPU") };
-    f(slice(s, layout, "tensor")?)
 }
 
 impl CustomOp3 for LinearOp {

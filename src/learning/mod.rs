@@ -9,6 +9,7 @@ pub mod ddpg;
 pub mod denormals;
 pub mod fused;
 pub mod hyper;
+pub mod inplace;
 pub mod nets;
 pub mod noise;
 pub mod params;

@@ -1,7 +1,7 @@
 //! The actor and critic networks of the paper's table: an encoder (EPR: the observation as is;
 //! PFR: a two-layer CNN over the M×M grid, a 256-unit layer, then the kernel block appended)
 //! followed by 2×256 ReLU MLPs. Parameters live outside (see `params`), so `forward` takes them.
-use super::conv::{self, Im2Col};
+use super::conv::{self, Conv3x3};
 use super::fused::LinearOp;
 use super::params::ParamBuilder;
 use anyhow::Result;
@@ -49,6 +49,11 @@ impl Linear {
 
     pub fn forward(&self, p: &[Tensor], x: &Tensor) -> Result<Tensor> {
         self.apply(p, x, false)
+    }
+
+    /// This layer's weights as a 3×3 convolution's, one fused node (see `conv`).
+    pub fn conv(&self, p: &[Tensor], x: &Tensor, op: Conv3x3) -> Result<Tensor> {
+        Ok(x.contiguous()?.apply_op3(&p[self.w].contiguous()?, &p[self.b].contiguous()?, op)?)
     }
 
     /// act(x·W + b) as one fused node (see `fused`).
@@ -110,17 +115,16 @@ impl Encoder {
     }
 
     /// Features of a batch of observation rows [B, input dim]. The observation itself never needs
-    /// a gradient, so the first convolution's columns are built without one.
+    /// a gradient, so the first convolution computes none for its input.
     pub fn forward(&self, p: &[Tensor], obs: &Tensor) -> Result<Tensor> {
         match self {
             Encoder::Flat { .. } => Ok(obs.clone()),
             Encoder::Cnn { side, extra, conv1, conv2, dense } => {
-                let b = obs.dim(0)?;
-                let (s1, s2) = (conv::out_side(*side), conv::out_side(conv::out_side(*side)));
-                let grid = obs.narrow(1, 0, side * side)?.contiguous()?.reshape((b, *side, *side, 1))?;
-                let cols1 = grid.detach().apply_op1_no_bwd(&Im2Col)?;
-                let h1 = conv1.apply(p, &cols1, true)?.reshape((b, s1, s1, CONV1))?;
-                let h2 = conv2.apply(p, &h1.apply_op1(Im2Col)?, true)?.reshape((b, s2 * s2 * CONV2))?;
+                let s1 = conv::out_side(*side);
+                let threads = super::blas::threads();
+                let grid = obs.narrow(1, 0, side * side)?.contiguous()?.detach();
+                let h1 = conv1.conv(p, &grid, Conv3x3 { h: *side, w: *side, c: 1, relu: true, threads })?;
+                let h2 = conv2.conv(p, &h1, Conv3x3 { h: s1, w: s1, c: CONV1, relu: true, threads })?;
                 let f = dense.apply(p, &h2, true)?;
                 Ok(Tensor::cat(&[&f, &obs.narrow(1, side * side, *extra)?], 1)?)
             }

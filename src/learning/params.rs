@@ -95,6 +95,7 @@ impl ParamSet {
 
     /// Tensors shaped like these parameters, looked up in a loaded file as `prefix` + name
     /// (targets are saved as "target." + name); a missing name or another shape is an error.
+    /// Deep copies: targets are averaged in place, and must not write into the caller's map.
     pub fn take_like(&self, map: &HashMap<String, Tensor>, prefix: &str) -> Result<Vec<Tensor>> {
         self.names
             .iter()
@@ -105,17 +106,19 @@ impl ParamSet {
                 if t.dims() != var.dims() {
                     bail!("parameter {key} has shape {:?}, the network needs {:?}", t.dims(), var.dims());
                 }
-                Ok(t.to_dtype(DType::F32)?)
+                Ok(t.to_dtype(DType::F32)?.copy()?)
             })
             .collect()
     }
 }
 
 /// Polyak averaging, target ← (1 − τ)·target + τ·online, as Stable-Baselines3's polyak_update.
+/// In place: the targets are deep copies nothing else holds (see `snapshot`).
 pub fn polyak(target: &mut [Tensor], online: &[Tensor], tau: f64) -> Result<()> {
+    let (keep, take) = ((1.0 - tau) as f32, tau as f32);
     for (t, o) in target.iter_mut().zip(online) {
-        *t = ((t.detach() * (1.0 - tau))? + (o.detach() * tau)?)?;
-        debug_assert!(!t.track_op());
+        anyhow::ensure!(t.elem_count() == o.elem_count(), "polyak: target and online sizes differ");
+        super::inplace::read(o, |o| super::inplace::rewrite(t, |t| t.iter_mut().zip(o).for_each(|(t, o)| *t = keep * *t + take * o)))??;
     }
     Ok(())
 }
