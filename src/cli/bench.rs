@@ -34,7 +34,7 @@ fn learner_setup(mut cfg: Config, args: &LearnerArgs) -> Result<(Config, crate::
     }
     let threads = args.threads.unwrap_or_else(crate::experiments::parallel::default_workers).max(1);
     // SAFETY: set before any other thread of this process exists.
-    unsafe { std::env::set_var("RAYON_NUM_THREADS", threads.to_string()) };
+    unsafe { crate::learning::blas::set_learner_threads(threads) };
     let obstacles = crate::pipeline::settings::Obstacles::Fixed(args.obstacles);
     let input = crate::pipeline::task::input_spec(&cfg, args.repr, obstacles)?;
     Ok((cfg, input, threads))

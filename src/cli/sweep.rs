@@ -147,7 +147,7 @@ pub fn run(_cfg: Config, what: What) -> Result<()> {
             // Every cell shares the base config's thread budget.
             let tc = spec.cell_config(&selected[0])?.train;
             // SAFETY: set before any other thread of this process exists.
-            unsafe { std::env::set_var("RAYON_NUM_THREADS", if tc.sync { 1 } else { tc.learner_threads }.to_string()) };
+            unsafe { crate::learning::blas::set_learner_threads(if tc.sync { 1 } else { tc.learner_threads }) };
             let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::Relaxed));
             let workers = eval_workers.unwrap_or_else(crate::experiments::parallel::default_workers).max(1);
             let total = selected.len();

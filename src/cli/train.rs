@@ -119,9 +119,8 @@ pub fn run(cfg: Config, args: Args) -> Result<()> {
         (None, None) => bail!("give --out DIR for a new run or --resume DIR to continue one"),
     };
     let tc = cfg.train.clone();
-    // The learner's matrix arithmetic gets exactly its budget of threads (candle's gemm reads this).
     // SAFETY: set before any other thread of this process exists.
-    unsafe { std::env::set_var("RAYON_NUM_THREADS", if tc.sync { 1 } else { tc.learner_threads }.to_string()) };
+    unsafe { crate::learning::blas::set_learner_threads(if tc.sync { 1 } else { tc.learner_threads }) };
     let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::Relaxed));
     let trainer = train_in(&cfg, &dir, resuming, &INTERRUPTED)?;
     if INTERRUPTED.load(Ordering::Relaxed) {

@@ -1,7 +1,8 @@
 //! Adam without weight decay, as torch.optim.Adam (β = (0.9, 0.999), ε = 1e-8): the update runs in
 //! one fused pass over each parameter, in place, and its moments are plain state that checkpoints
 //! save.
-use super::inplace;
+use super::{blas, inplace};
+use rayon::prelude::*;
 use super::params::ParamSet;
 use anyhow::{Context, Result};
 use candle_core::backprop::GradStore;
@@ -11,6 +12,8 @@ use std::collections::HashMap;
 const BETA1: f64 = 0.9;
 const BETA2: f64 = 0.999;
 const EPS: f64 = 1e-8;
+/// Parameters per piece when a large tensor's step is shared over the learner's threads.
+const PAR_CHUNK: usize = 64 * 1024;
 
 pub struct Adam {
     pub lr: f64,
@@ -50,11 +53,20 @@ impl Adam {
                 }
                 anyhow::ensure!(g.len() == m.len() && var.elem_count() == m.len(), "gradient and parameter sizes differ");
                 inplace::rewrite(var.as_tensor(), |theta| {
-                    // Zipped iterators carry no bounds checks, so this loop vectorises.
-                    for (((t, m), v), &g) in theta.iter_mut().zip(m.iter_mut()).zip(v.iter_mut()).zip(g) {
-                        *m = b1 * *m + (1.0 - b1) * g;
-                        *v = b2 * *v + (1.0 - b2) * g * g;
-                        *t -= step_size * *m / (v.sqrt() / bc2_sqrt + eps);
+                    let step = |theta: &mut [f32], m: &mut [f32], v: &mut [f32], g: &[f32]| {
+                        // Zipped iterators carry no bounds checks, so this loop vectorises.
+                        for (((t, m), v), &g) in theta.iter_mut().zip(m.iter_mut()).zip(v.iter_mut()).zip(g) {
+                            *m = b1 * *m + (1.0 - b1) * g;
+                            *v = b2 * *v + (1.0 - b2) * g * g;
+                            *t -= step_size * *m / (v.sqrt() / bc2_sqrt + eps);
+                        }
+                    };
+                    // Element by element, so splitting it over the learner's threads changes no bit.
+                    if blas::threads() > 1 && theta.len() >= 2 * PAR_CHUNK {
+                        let parts = theta.par_chunks_mut(PAR_CHUNK).zip(m.par_chunks_mut(PAR_CHUNK)).zip(v.par_chunks_mut(PAR_CHUNK)).zip(g.par_chunks(PAR_CHUNK));
+                        parts.for_each(|(((t, m), v), g)| step(t, m, v, g));
+                    } else {
+                        step(theta, m, v, g);
                     }
                 })
             })??;

@@ -129,10 +129,10 @@ impl Agent {
     /// One gradient step of the configured algorithm on a minibatch.
     pub fn update(&mut self, batch: &Batch) -> Result<UpdateStats> {
         self.updates += 1;
-        match self.hp.algo {
+        super::blas::on_learner_pool(|| match self.hp.algo {
             Algo::Sac => sac::update(self, batch),
             Algo::Td3 | Algo::Ddpg => td3::update(self, batch),
-        }
+        })
     }
 
     /// Whether this batch may use the terminal shortcut (target = reward, no target networks).

@@ -115,9 +115,10 @@ pub fn threads() -> usize {
     candle_core::utils::get_num_threads()
 }
 
-/// Gives the learner's arithmetic `n` threads: rayon's pool (our products and convolutions).
-/// candle's own element-wise pool stays at the calling thread alone: its spinning workers took
-/// the cores the products needed (SAC-PFR15 on 2 threads: 73 ms per update with it, 60 without).
+/// Gives the learner's arithmetic `n` threads: rayon's global pool (our products and
+/// convolutions), its threads flushing subnormals like the learner's own. candle's element-wise
+/// pool stays at the calling thread alone: its spinning workers took the cores the products
+/// needed (SAC-PFR15 on 2 threads: 73 ms per update with it, 60 without).
 ///
 /// # Safety
 /// Call before any other thread of this process exists (it sets environment variables).
@@ -127,6 +128,15 @@ pub unsafe fn set_learner_threads(n: usize) {
         std::env::set_var("RAYON_NUM_THREADS", n.max(1).to_string());
         std::env::set_var("CANDLE_NUM_THREADS", "1");
     }
+    // Fails only if the pool already exists (a second call in one process): then it stays.
+    let _ = rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).start_handler(|_| super::denormals::flush_denormals_on_this_thread()).build_global();
+}
+
+/// Runs `f` on one of the learner pool's threads when it has several, so the thread running the
+/// serial part of an update is one of those that share its products (no third thread spinning
+/// beside the simulation workers); inline when it has one.
+pub fn on_learner_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    if threads() > 1 { rayon::scope(|_| f()) } else { f() }
 }
 
 /// Below this many FLOPs a product runs on one thread: splitting costs more than it saves.
