@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The learner's arithmetic floor beside its measured update (`safethrow bench floor`), for each
-# algorithm on EPR (3 obstacles) and PFR-15, SAC on PFR grids 10/20/30, with MKL on one thread and
-# with candle's gemm on one and two threads. Two passes; one JSON line per run into
-# results/bench/floor.jsonl. Run it on an idle machine (about 5 minutes).
+# algorithm on EPR (3 obstacles) and PFR-15, SAC on PFR grids 10/20/30, with MKL and with candle's
+# gemm, on one and two learner threads. Two passes; one JSON line per run into
+# results/bench/floor.jsonl. Run it on an idle machine (about 10 minutes).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --quiet
@@ -14,13 +14,14 @@ run() { # pass blas threads args...
     | python3 -c "import json,sys; d=json.load(sys.stdin); d['pass']=$pass; d.pop('products'); print(json.dumps(d))" >> "$out"
 }
 for pass in 1 2; do
-  for algo in sac td3 ddpg; do
-    run $pass mkl 1 --algo $algo --repr epr
-    run $pass mkl 1 --algo $algo --repr pfr --grid 15
+  for threads in 1 2; do
+    for algo in sac td3 ddpg; do
+      run $pass mkl $threads --algo $algo --repr epr
+      run $pass mkl $threads --algo $algo --repr pfr --grid 15
+    done
+    for grid in 10 20 30; do run $pass mkl $threads --algo sac --repr pfr --grid $grid; done
+    run $pass gemm $threads --algo sac --repr pfr --grid 15
   done
-  for grid in 10 20 30; do run $pass mkl 1 --algo sac --repr pfr --grid $grid; done
-  run $pass gemm 1 --algo sac --repr pfr --grid 15
-  run $pass gemm 2 --algo sac --repr pfr --grid 15
 done
 python3 - "$out" <<'PY'
 import json, sys

@@ -2,11 +2,11 @@
 # Learner speed side by side with Stable-Baselines3, in one run on one machine: SB3's train() on
 # the paper's networks (scripts/bench_vs_sb3.py; torch and SB3 from PyPI in a virtual environment
 # under target/, made on first use) on 1 and 2 torch threads, then `safethrow bench learner` on the
-# same shapes: MKL (one thread), candle's gemm on 1 and 2 threads, and for PFR also with
+# same shapes: MKL and candle's gemm on 1 and 2 threads, and for PFR also with
 # reuse_critic_features off (SB3's order). One JSON line per measurement into
-# results/bench/vs_sb3.jsonl and a table of updates/s with the ratios. Idle machine, ~6 minutes.
+# results/bench/vs_sb3[_NAME].jsonl and a table of updates/s with the ratios. Idle machine, ~8 minutes.
 #
-#   bash scripts/bench_vs_sb3.sh [SECONDS]
+#   bash scripts/bench_vs_sb3.sh [SECONDS [NAME]]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 secs=${1:-8}
@@ -16,7 +16,7 @@ if [ ! -x "$venv/bin/python" ]; then
   "$venv/bin/pip" install --quiet torch==2.15.0 stable-baselines3==2.9.2
 fi
 cargo build --release --quiet
-out=results/bench/vs_sb3.jsonl
+out=results/bench/vs_sb3${2:+_$2}.jsonl
 : > "$out"
 for t in 1 2; do "$venv/bin/python" scripts/bench_vs_sb3.py --threads "$t" --seconds "$secs" >> "$out"; done
 nofeat=$(mktemp --suffix .json)
@@ -28,10 +28,11 @@ ours() { # label blas threads config args...
 }
 for algo in sac td3 ddpg; do
   for repr in epr pfr; do
-    ours mkl mkl 1 "" --algo $algo --repr $repr --grid 15 --obstacles 3
-    ours gemm gemm 1 "" --algo $algo --repr $repr --grid 15 --obstacles 3
-    ours gemm gemm 2 "" --algo $algo --repr $repr --grid 15 --obstacles 3
-    if [ $repr = pfr ]; then ours mkl-no-reuse mkl 1 "$nofeat" --algo $algo --repr $repr --grid 15; fi
+    for t in 1 2; do
+      ours mkl mkl $t "" --algo $algo --repr $repr --grid 15 --obstacles 3
+      ours gemm gemm $t "" --algo $algo --repr $repr --grid 15 --obstacles 3
+    done
+    if [ $repr = pfr ]; then ours mkl-no-reuse mkl 2 "$nofeat" --algo $algo --repr $repr --grid 15; fi
   done
 done
 rm -f "$nofeat"

@@ -229,3 +229,48 @@ fn ctrl_c_writes_a_checkpoint_and_the_run_resumes() {
 fn rows_or_empty(path: &Path) -> Vec<String> {
     if path.exists() { rows(path) } else { Vec::new() }
 }
+
+/// The critic is saved with the run; `handover` reads the threshold for a recall off validation
+/// scenes; `eval --handover-threshold` hands over exactly the throws whose value (written per
+/// throw) lies below it; a run with only a checkpoint gives the same critic.
+#[test]
+fn handover_thresholds_the_saved_critic() {
+    let out = dir("handover");
+    tiny_run(&out, &["--sync"]);
+    assert!(out.join("critic.safetensors").exists(), "critic.safetensors missing");
+    let run = out.to_str().unwrap();
+    let hdir = out.join("handover");
+    let handover = |extra: &[&str]| -> serde_json::Value {
+        let mut args = vec!["handover", "--run", run, "--obstacles", "0", "--validation-episodes", "40", "--test-episodes", "30", "--oracle-scenes", "3", "--oracle-budget", "25", "--recall", "0.9", "--out", hdir.to_str().unwrap(), "--json"];
+        args.extend_from_slice(extra);
+        serde_json::from_str(&ok(&args)).unwrap()
+    };
+    let h = handover(&[]);
+    let cell = &h[0];
+    let threshold = cell["threshold"].as_f64().unwrap();
+    assert!(cell["validation"]["recall"].as_f64().unwrap() >= 0.9, "{cell}");
+    assert_eq!(cell["oracle"]["scenes"], 3);
+    for f in ["handover.json", "handover.csv", "roc.png", "roc_milk_k0.csv"] {
+        assert!(hdir.join(f).exists(), "{f} missing");
+    }
+    // eval on the same test scenes with that threshold, every throw's value written out.
+    let throws = out.join("throws.csv");
+    let t = format!("{threshold:e}");
+    let e: serde_json::Value = serde_json::from_str(&ok(&[
+        "eval", "--run", run, "--objects", "milk", "--obstacles", "0", "--episodes", "30", "--seed", "700000000", "--csv", out.join("grid.csv").to_str().unwrap(),
+        "--episodes-csv", throws.to_str().unwrap(), "--handover-threshold", &t, "--json",
+    ]))
+    .unwrap();
+    let mut reader = csv::Reader::from_path(&throws).unwrap();
+    let values: Vec<f64> = reader.deserialize::<std::collections::HashMap<String, String>>().map(|r| r.unwrap()["value"].parse().unwrap()).collect();
+    let below = values.iter().filter(|v| (**v as f32) < threshold as f32).count() as f64 / values.len() as f64;
+    assert_eq!(e["handover"][0]["handover_rate"].as_f64().unwrap(), below);
+    assert_eq!(e["handover"][0]["handover_rate"], cell["test"]["handover_rate"]);
+    // Without critic.safetensors the checkpoint's critic is used (and written out again).
+    std::fs::remove_file(out.join("critic.safetensors")).unwrap();
+    assert_eq!(handover(&[])[0]["threshold"], cell["threshold"]);
+    assert!(out.join("critic.safetensors").exists());
+    assert_fails_naming(&["handover", "--run", run, "--obstacles", "0", "--validation-seed", "700000010", "--out", hdir.to_str().unwrap()], "overlap");
+    assert_fails_naming(&["handover", "--run", run, "--obstacles", "0", "--recall", "1.5", "--validation-episodes", "5", "--test-episodes", "5", "--oracle-scenes", "0", "--out", hdir.to_str().unwrap()], "--recall");
+    assert_fails_naming(&["eval", "--run", run, "--obstacles", "0", "--episodes", "2", "--handover-threshold", "NaN", "--csv", out.join("g2.csv").to_str().unwrap()], "finite");
+}

@@ -2,6 +2,7 @@
 //! held-out scenes, from the run folder's config.json and policy.safetensors alone.
 use super::{print_json, say};
 use crate::config::Config;
+use crate::experiments::handover::{Decision, decide, judged};
 use crate::experiments::parallel::default_workers;
 use crate::pipeline::run_dir::{GridCell, RealRobot, evaluate_grid, read_run_config, write_grid_csv, write_throws_csv};
 use crate::pipeline::settings::Obstacles;
@@ -39,6 +40,10 @@ pub struct Args {
     /// and/or `scene.basket_scale`) instead of the run's own.
     #[arg(long)]
     perturb: Option<PathBuf>,
+    /// Hand the object over instead of throwing when the run's critic values the policy's action
+    /// below this (`safethrow handover` picks it on validation scenes).
+    #[arg(long)]
+    handover_threshold: Option<f32>,
     #[arg(long)]
     json: bool,
 }
@@ -48,6 +53,8 @@ struct Report {
     run: PathBuf,
     seed: u64,
     cells: Vec<GridCell>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    handover: Option<Vec<Decision>>,
 }
 
 pub fn run(_cfg: Config, args: Args) -> Result<()> {
@@ -68,7 +75,14 @@ pub fn run(_cfg: Config, args: Args) -> Result<()> {
     let workers = args.workers.unwrap_or_else(default_workers).max(1);
     let grid: Vec<(ObjectKind, usize)> = counts.iter().flat_map(|&k| objects.iter().map(move |&o| (o, k))).collect();
     let real_robot = args.perturb.as_deref().map(RealRobot::read).transpose()?;
-    let cells = evaluate_grid(&args.run, &grid, args.episodes, seed, workers, args.demo, real_robot.as_ref())?;
+    if args.demo && args.handover_threshold.is_some() {
+        bail!("--handover-threshold judges the policy's actions with its critic; the demonstration kernel has none");
+    }
+    if args.handover_threshold.is_some_and(|v| !v.is_finite()) {
+        bail!("--handover-threshold must be a finite value");
+    }
+    let cells = evaluate_grid(&args.run, &grid, args.episodes, seed, workers, args.demo, real_robot.as_ref(), args.handover_threshold.is_some())?;
+    let handover = args.handover_threshold.map(|v| cells.iter().map(|c| Ok(decide(&judged(&c.throws)?, v))).collect::<Result<Vec<_>>>()).transpose()?;
     let default_csv = if args.demo { "eval_grid_demo.csv" } else { "eval_grid.csv" };
     let csv_path = args.csv.clone().unwrap_or_else(|| args.run.join(default_csv));
     write_grid_csv(&csv_path, &cells)?;
@@ -76,12 +90,12 @@ pub fn run(_cfg: Config, args: Args) -> Result<()> {
         write_throws_csv(path, &cells)?;
     }
     if args.json {
-        return print_json(&Report { run: args.run.clone(), seed, cells });
+        return print_json(&Report { run: args.run.clone(), seed, cells, handover });
     }
     let who = if args.demo { "the demonstration kernel (a = 0)".to_string() } else { args.run.display().to_string() };
     say!("{who} on {} held-out scenes per cell from seed {seed}:", args.episodes)?;
     say!("{:<9} {:>4} {:>8} {:>15} {:>9} {:>8}", "object", "obst", "success", "95% CI", "collision", "reward")?;
-    for c in &cells {
+    for (i, c) in cells.iter().enumerate() {
         say!(
             "{:<9} {:>4} {:>8.3} {:>15} {:>9.3} {:>8.3}",
             c.object.name(),
@@ -94,6 +108,9 @@ pub fn run(_cfg: Config, args: Args) -> Result<()> {
         let causes: Vec<String> = c.failures.iter().filter(|(_, n)| **n > 0).map(|(k, n)| format!("{} {n}", k.replace('_', " "))).collect();
         if !causes.is_empty() {
             say!("    failed: {}", causes.join(", "))?;
+        }
+        if let (Some(d), Some(v)) = (handover.as_ref().map(|h| h[i]), args.handover_threshold) {
+            say!("    value < {v}: handed over {:.3}, success when thrown {:.3}, success over all scenes {:.3}, failed throws {:.3}", d.handover_rate, d.success_when_thrown, d.success_overall, d.failed_throws)?;
         }
     }
     say!("written to {}", csv_path.display())

@@ -4,6 +4,7 @@ mod bench;
 mod demo;
 mod episode;
 mod eval;
+mod handover;
 mod oracle;
 mod plot;
 mod render;
@@ -53,6 +54,9 @@ enum Command {
     Train(train::Args),
     /// Evaluate a trained policy per object and obstacle count on held-out scenes.
     Eval(eval::Args),
+    /// Throw or hand over by the critic's value: ROC on validation scenes, a threshold for a
+    /// stated recall, its effect on test scenes per obstacle count, the oracle beside it.
+    Handover(handover::Args),
     /// Batch experiments from a sweep file (configs/sweeps/*.json).
     Sweep {
         #[command(subcommand)]
@@ -90,6 +94,7 @@ pub fn run() -> Result<()> {
         Command::Demo { what } => demo::run(cfg, what),
         Command::Train(a) => train::run(cfg, a),
         Command::Eval(a) => eval::run(cfg, a),
+        Command::Handover(a) => handover::run(cfg, a),
         Command::Plot(a) => plot::run(cfg, a),
         Command::Sweep { what } => sweep::run(cfg, what),
         Command::Report { what } => report::run(cfg, what),

@@ -409,7 +409,7 @@ pub fn run_cells(spec: &SweepSpec, cells: &[Cell], eval_workers: usize, interrup
         if interrupt.load(Ordering::Relaxed) {
             return Ok(false);
         }
-        let evaluation = evaluate_grid(&dir, &cell.evaluation, spec.evaluation.episodes, spec.test_seed, eval_workers, false, None)?;
+        let evaluation = evaluate_grid(&dir, &cell.evaluation, spec.evaluation.episodes, spec.test_seed, eval_workers, false, None, false)?;
         write_grid_csv(&dir.join(EVALUATION_FILE), &evaluation)?;
         on_finished(Finished { cell, continued_from, evaluation: &evaluation, seconds: started.elapsed().as_secs_f64() })?;
     }

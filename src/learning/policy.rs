@@ -55,3 +55,21 @@ pub fn warmup_action(act_dim: usize, noise_std: f64, rng: &mut impl Rng) -> Vec<
     let noise = super::noise::normal_vec(rng, act_dim, noise_std);
     a.iter().zip(noise).map(|(x, n)| (x + n).clamp(-1.0, 1.0)).collect()
 }
+
+/// A frozen critic for judging throws: the value min_i Q_i(s, a) of an action, as the learner's
+/// targets read it (the throw-or-hand-over decision thresholds it).
+#[derive(Clone)]
+pub struct Critic {
+    pub net: super::nets::CriticNet,
+    pub params: Vec<Tensor>,
+}
+
+impl Critic {
+    /// The value of each (observation, action) row pair.
+    pub fn value(&self, obs: &[f32], act: &[f32], rows: usize) -> Result<Vec<f32>> {
+        let obs = Tensor::from_slice(obs, (rows, obs.len() / rows.max(1)), &Device::Cpu)?;
+        let act = Tensor::from_slice(act, (rows, act.len() / rows.max(1)), &Device::Cpu)?;
+        let q = super::nets::min_heads(&self.net.q(&self.params, &obs, &act)?)?;
+        Ok(q.flatten_all()?.to_vec1::<f32>()?)
+    }
+}

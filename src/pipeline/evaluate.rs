@@ -3,7 +3,7 @@
 use super::task::{StepResult, Task};
 use crate::experiments::parallel::map_with_state;
 use crate::experiments::stats::wilson95;
-use crate::learning::policy::{Explore, Policy};
+use crate::learning::policy::{Critic, Explore, Policy};
 use anyhow::Result;
 use rand::SeedableRng;
 use crate::task::failure::Failure;
@@ -30,11 +30,13 @@ pub fn evaluate<T: Task>(
     seed: u64,
     threads: usize,
 ) -> Result<EvalSummary> {
-    Ok(summarize(&evaluate_policy_episodes(policy, make_task, episodes, seed, threads)?))
+    Ok(summarize(&evaluate_policy_episodes(policy, None, make_task, episodes, seed, threads)?))
 }
 
+/// The policy's throws; with a critic, each carries the critic's value of the chosen action.
 pub fn evaluate_policy_episodes<T: Task>(
     policy: &Policy,
+    critic: Option<&Critic>,
     make_task: impl Fn() -> Result<T> + Sync,
     episodes: usize,
     seed: u64,
@@ -42,15 +44,18 @@ pub fn evaluate_policy_episodes<T: Task>(
 ) -> Result<Vec<Episode>> {
     // Deterministic acting draws no noise; the RNG only satisfies the signature.
     let act = |obs: &[f32]| policy.act(obs, 1, Explore::Deterministic, &mut rand_chacha::ChaCha8Rng::seed_from_u64(0));
-    evaluate_episodes(&act, make_task, episodes, seed, threads)
+    let judge = |obs: &[f32], a: &[f32]| critic.map(|c| Ok(c.value(obs, a, 1)?[0])).transpose();
+    run_episodes(&act, &judge, make_task, episodes, seed, threads)
 }
 
-/// One evaluation throw: the scene, the action the actor chose there, and what it did.
+/// One evaluation throw: the scene, the action the actor chose there, what it did, and the
+/// critic's value of that action when a critic judged it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Episode {
     pub scene_seed: u64,
     pub action: Vec<f32>,
     pub result: StepResult,
+    pub value: Option<f32>,
 }
 
 /// The same protocol for any deterministic actor (the demonstration kernel is `|_| a = 0`).
@@ -72,12 +77,26 @@ pub fn evaluate_episodes<T: Task>(
     seed: u64,
     threads: usize,
 ) -> Result<Vec<Episode>> {
+    run_episodes(act, &|_, _| Ok(None), make_task, episodes, seed, threads)
+}
+
+type Judge<'a> = dyn Fn(&[f32], &[f32]) -> Result<Option<f32>> + Sync + 'a;
+
+fn run_episodes<T: Task>(
+    act: &(dyn Fn(&[f32]) -> Result<Vec<f32>> + Sync),
+    judge: &Judge,
+    make_task: impl Fn() -> Result<T> + Sync,
+    episodes: usize,
+    seed: u64,
+    threads: usize,
+) -> Result<Vec<Episode>> {
     map_with_state(threads, episodes, || Ok((make_task()?, Vec::new())), |(task, obs), j| {
         let scene_seed = seed + j as u64;
         task.reset(scene_seed, obs)?;
         let action = act(obs)?;
+        let value = judge(obs, &action)?;
         let result = task.step(&action)?;
-        Ok(Episode { scene_seed, action, result })
+        Ok(Episode { scene_seed, action, result, value })
     })
 }
 

@@ -3,11 +3,11 @@
 //! the evaluation grid (objects × obstacle counts) of its policy.
 use super::atomic_file::replace_atomically;
 use super::evaluate::{Episode, evaluate_episodes, evaluate_policy_episodes, summarize};
-use super::policy_file::load_policy;
+use super::policy_file::{load_critic, load_policy};
 use super::run_log::{EVAL, PROGRESS};
 use super::settings::{Obstacles, Repr};
 use super::task::{Task, ThrowTask, input_spec};
-use super::trainer::{CHECKPOINT, POLICY, Trainer};
+use super::trainer::{CHECKPOINT, CRITIC, POLICY, Trainer};
 use crate::config::{Config, PerturbConfig};
 use crate::learning::agent::NetSpec;
 use crate::task::objects::ObjectKind;
@@ -33,7 +33,7 @@ pub fn read_run_config(dir: &Path) -> Result<Config> {
 
 /// A new run's folder: created if absent; one holding another run is refused unless `force`.
 pub fn prepare_out(out: &Path, force: bool) -> Result<()> {
-    let files = [RUN_CONFIG, PROGRESS, EVAL, CHECKPOINT, POLICY];
+    let files = [RUN_CONFIG, PROGRESS, EVAL, CHECKPOINT, CRITIC, POLICY];
     let taken = files.iter().any(|f| out.join(f).exists());
     if taken && !force {
         bail!("{} already holds a run: pass --resume {} to continue it or --force to replace it", out.display(), out.display());
@@ -136,7 +136,9 @@ impl RealRobot {
 
 /// The run's policy (or, with `demo`, the demonstration kernel a = 0) on `episodes` scenes from
 /// `seed` per (object, obstacle count). An EPR policy reads only the count it was trained on.
-/// `real_robot`, when given, replaces the run's own error sources (`eval --perturb`).
+/// `real_robot`, when given, replaces the run's own error sources (`eval --perturb`); with
+/// `with_critic` each throw carries the run's critic's value of the chosen action.
+#[allow(clippy::too_many_arguments)]
 pub fn evaluate_grid(
     dir: &Path,
     cells: &[(ObjectKind, usize)],
@@ -145,6 +147,7 @@ pub fn evaluate_grid(
     workers: usize,
     demo: bool,
     real_robot: Option<&RealRobot>,
+    with_critic: bool,
 ) -> Result<Vec<GridCell>> {
     let mut cfg = read_run_config(dir)?;
     if let Some(r) = real_robot {
@@ -169,7 +172,8 @@ pub fn evaluate_grid(
         let throws = if demo {
             evaluate_episodes(&|_: &[f32]| Ok(vec![0.0f32; 4]), make, episodes, seed, workers)?
         } else {
-            evaluate_policy_episodes(&load_policy(&dir.join(POLICY), &expected)?, make, episodes, seed, workers)?
+            let critic = with_critic.then(|| load_critic(&dir.join(CRITIC), &dir.join(CHECKPOINT), &expected)).transpose()?;
+            evaluate_policy_episodes(&load_policy(&dir.join(POLICY), &expected)?, critic.as_ref(), make, episodes, seed, workers)?
         };
         let e = summarize(&throws);
         out.push(GridCell {
@@ -241,13 +245,14 @@ pub fn read_grid_csv(path: &Path) -> Result<Vec<GridCell>> {
 pub fn write_throws_csv(path: &Path, cells: &[GridCell]) -> Result<()> {
     replace_atomically(path, |tmp| {
         let mut w = csv::Writer::from_path(tmp)?;
-        w.write_record(["object", "obstacles", "scene_seed", "a0", "a1", "a2", "a3", "reward", "success", "collision", "valid"])?;
+        // `value`: the critic's value of the action, when the evaluation asked the critic (else empty).
+        w.write_record(["object", "obstacles", "scene_seed", "a0", "a1", "a2", "a3", "reward", "success", "collision", "valid", "value"])?;
         for c in cells {
             for t in &c.throws {
                 let mut rec = vec![c.object.name().to_string(), c.obstacles.to_string(), t.scene_seed.to_string()];
                 rec.extend(t.action.iter().map(|a| format!("{a:e}")));
                 let r = &t.result;
-                rec.extend([format!("{:e}", r.reward), r.success.to_string(), r.collision.to_string(), r.valid.to_string()]);
+                rec.extend([format!("{:e}", r.reward), r.success.to_string(), r.collision.to_string(), r.valid.to_string(), t.value.map_or(String::new(), |v| format!("{v:e}"))]);
                 w.write_record(&rec)?;
             }
         }

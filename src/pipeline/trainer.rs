@@ -3,7 +3,7 @@
 //! (`workers.rs`). Both modes share the bookkeeping here: what is due after each environment
 //! step (updates at the configured update-to-data ratio, log rows, evaluations, checkpoints).
 use super::evaluate::{EvalSummary, evaluate};
-use super::policy_file::{json_tensor, load_tensors, save_atomic, save_policy, tensor_json};
+use super::policy_file::{json_tensor, load_tensors, save_atomic, save_critic, save_policy, tensor_json};
 use super::run_log::{EvalRow, ProgressRow, RunLog};
 use super::task::{StepResult, Task};
 use crate::config::Config;
@@ -25,6 +25,7 @@ pub type MakeTask<'a> = &'a (dyn Fn() -> Result<Box<dyn Task + Send>> + Sync);
 
 pub const CHECKPOINT: &str = "checkpoint.safetensors";
 pub const POLICY: &str = "policy.safetensors";
+pub const CRITIC: &str = "critic.safetensors";
 
 /// The scene seed of training episode i: a hash of (run seed, i), far from evaluation seeds.
 pub fn train_scene_seed(seed: u64, episode: u64) -> u64 {
@@ -287,7 +288,7 @@ impl Trainer {
         Ok(e)
     }
 
-    /// Writes the full checkpoint and the policy, each through a temporary file.
+    /// Writes the full checkpoint, the critic and the policy, each through a temporary file.
     pub fn checkpoint(&mut self) -> Result<()> {
         let Some(dir) = self.dir.clone() else { return Ok(()) };
         let mut map = self.agent.state_tensors()?;
@@ -304,6 +305,7 @@ impl Trainer {
         };
         map.insert("trainer.state".into(), json_tensor(&state)?);
         save_atomic(&map, &dir.join(CHECKPOINT))?;
+        save_critic(&self.agent, &dir.join(CRITIC))?;
         save_policy(&self.agent, &dir.join(POLICY))
     }
 

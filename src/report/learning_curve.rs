@@ -29,26 +29,31 @@ pub struct Axes {
 
 impl Axes {
     pub fn new(max_step: f64, title: &str) -> Self {
+        Self::with_x_label(max_step, title, "env steps")
+    }
+
+    /// Axes whose x runs 0..max_step under `x_label` (a share when max_step is 1, in quarters).
+    pub fn with_x_label(max_step: f64, title: &str, x_label: &str) -> Self {
         let mut c = Canvas::new(W, H, [255, 255, 255]);
         let (pw, ph) = (W as f64 - LEFT - RIGHT, H as f64 - TOP - BOTTOM);
-        let a = Axes { canvas: Canvas::new(1, 1, [0; 3]), max_step: max_step.max(1.0), pw, ph };
+        let a = Axes { canvas: Canvas::new(1, 1, [0; 3]), max_step: if max_step <= 1.0 { 1.0 } else { max_step }, pw, ph };
         for k in 0..=4 {
             let v = k as f64 / 4.0;
             c.line((LEFT, a.y(v)), (LEFT + pw, a.y(v)), 1, GRID);
             let label = format!("{v:.2}");
             c.text(LEFT as i64 - Canvas::text_width(&label, 2) - 8, a.y(v) as i64 - 7, &label, 2, INK);
         }
-        let tick = nice_step(a.max_step / 5.0);
+        let tick = if a.max_step <= 1.0 { 0.25 } else { nice_step(a.max_step / 5.0) };
         let mut s = 0.0;
         while s <= a.max_step + 1e-9 {
             c.line((a.x(s), TOP), (a.x(s), TOP + ph), 1, GRID);
-            let label = if tick >= 1000.0 { format!("{}k", (s / 1000.0).round()) } else { format!("{s}") };
+            let label = if tick >= 1000.0 { format!("{}k", (s / 1000.0).round()) } else if tick < 1.0 { format!("{s:.2}") } else { format!("{s}") };
             c.text(a.x(s) as i64 - Canvas::text_width(&label, 2) / 2, (TOP + ph) as i64 + 10, &label, 2, INK);
             s += tick;
         }
         c.line((LEFT, TOP), (LEFT, TOP + ph), 2, INK);
         c.line((LEFT, TOP + ph), (LEFT + pw, TOP + ph), 2, INK);
-        c.text(LEFT as i64 + pw as i64 / 2 - 60, H as i64 - 24, "env steps", 2, INK);
+        c.text(LEFT as i64 + pw as i64 / 2 - Canvas::text_width(x_label, 2) / 2, H as i64 - 24, x_label, 2, INK);
         c.text(LEFT as i64, 8, title, 2, INK);
         Axes { canvas: c, ..a }
     }

@@ -3,4 +3,5 @@ pub mod canvas;
 pub mod heatmap;
 pub mod learning_curve;
 pub mod pfr_png;
+pub mod roc_plot;
 pub mod tensorboard;

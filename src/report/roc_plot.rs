@@ -1,0 +1,19 @@
+//! ROC curves (share of succeeding throws made against share of failing throws made), one
+//! colour per cell, with the chance diagonal.
+use super::canvas::Rgb;
+use super::learning_curve::Axes;
+use anyhow::Result;
+use std::path::Path;
+
+const COLOURS: [Rgb; 6] = [[40, 110, 200], [210, 50, 40], [60, 160, 80], [150, 80, 190], [230, 140, 20], [90, 90, 90]];
+
+pub fn plot_roc(curves: &[(String, Vec<(f64, f64)>)], title: &str, path: &Path) -> Result<()> {
+    let mut axes = Axes::with_x_label(1.0, title, "failing throws made (false positive rate)");
+    axes.curve(&[(0.0, 0.0), (1.0, 1.0)], 1, [180, 180, 180]);
+    for (i, (_, pts)) in curves.iter().enumerate() {
+        axes.curve(pts, 2, COLOURS[i % COLOURS.len()]);
+    }
+    let legend: Vec<(&str, Rgb)> = curves.iter().enumerate().map(|(i, (name, _))| (name.as_str(), COLOURS[i % COLOURS.len()])).collect();
+    axes.legend(&legend);
+    axes.canvas.save_png(path)
+}
