@@ -1,13 +1,14 @@
 //! `safethrow bench floor`: the arithmetic floor of one learner update. One real update is run
-//! with every matrix product it makes recorded (shape and operand layout, `blas::record_products`);
-//! each distinct product is then timed alone on the same backend and thread count, best of many
-//! calls, and the floor is the sum over the update's products. Beside it, the measured update
+//! with every matrix product it makes recorded (shape, operand layout and the pieces it is made
+//! in, `blas::record_products`); each distinct product is then timed alone, made the same way on
+//! the same backend and thread count, best of many calls, and the floor is the sum over the
+//! update's products. Beside it, the measured update
 //! (`bench learner`'s loop), so the ratio says how far the rest of the update (element-wise ops,
 //! allocation, im2col copies, Adam) keeps it from the products alone.
 use super::bench_learner::{LearnerBench, bench_learner, random_terminal_buffer};
 use crate::config::Config;
 use crate::learning::agent::Agent;
-use crate::learning::blas::{Operand, ProductShape, matmul, record_products};
+use crate::learning::blas::{self, Operand, ProductShape, matmul, record_products};
 use crate::learning::nets::InputSpec;
 use anyhow::Result;
 use rand::{Rng, SeedableRng};
@@ -65,24 +66,40 @@ pub fn products_of_one_update(cfg: &Config, input: InputSpec) -> Result<Vec<Prod
     Ok(shapes)
 }
 
-/// Best time of one product of this shape and layout (ms).
+/// Best time of one product of this shape and layout (ms), made as the learner makes it: whole,
+/// or in its pieces shared over the threads.
 pub fn time_product(shape: &ProductShape) -> f64 {
-    let ProductShape { m, n, k, lhs_transposed, rhs_transposed } = *shape;
+    let ProductShape { m, n, k, lhs_transposed, rhs_transposed, pieces } = *shape;
+    // One piece's shape: m is cut, or k when the left operand is transposed (dW, accumulated).
+    let (pm, pk) = if pieces <= 1 { (m, k) } else if lhs_transposed { (m, k.div_ceil(pieces)) } else { (m.div_ceil(pieces), k) };
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-    let a: Vec<f32> = (0..m * k).map(|_| rng.gen_range(-1.0..1.0)).collect();
-    let b: Vec<f32> = (0..k * n).map(|_| rng.gen_range(-1.0..1.0)).collect();
-    let mut dst = vec![0.0f32; m * n];
-    let lhs = if lhs_transposed { Operand { data: &a, rs: 1, cs: m } } else { Operand { data: &a, rs: k, cs: 1 } };
-    let rhs = if rhs_transposed { Operand { data: &b, rs: 1, cs: k } } else { Operand { data: &b, rs: n, cs: 1 } };
-    matmul(&mut dst, m, n, k, lhs, rhs);
+    let a: Vec<f32> = (0..pm * pk).map(|_| rng.gen_range(-1.0..1.0)).collect();
+    let b: Vec<f32> = (0..pk * n).map(|_| rng.gen_range(-1.0..1.0)).collect();
+    let lhs = if lhs_transposed { Operand { data: &a, rs: 1, cs: pm } } else { Operand { data: &a, rs: pk, cs: 1 } };
+    let rhs = if rhs_transposed { Operand { data: &b, rs: 1, cs: pk } } else { Operand { data: &b, rs: n, cs: 1 } };
+    let threads = blas::threads().clamp(1, pieces.max(1));
+    let mut dsts = vec![vec![0.0f32; pm * n]; threads];
+    let mut once = || {
+        if pieces <= 1 {
+            return matmul(&mut dsts[0], m, n, k, lhs, rhs);
+        }
+        // Static shares, as the convolution gives each thread its images.
+        rayon::scope(|s| {
+            for (t, dst) in dsts.iter_mut().enumerate() {
+                let mine = (t + 1) * pieces / threads - t * pieces / threads;
+                s.spawn(move |_| (0..mine).for_each(|_| blas::product(dst, n, pm, n, pk, lhs, rhs, lhs_transposed, 1)));
+            }
+        });
+    };
+    once();
     let start = Instant::now();
     let mut best = f64::INFINITY;
     while start.elapsed().as_secs_f64() < TIME_PER_PRODUCT {
         let t = Instant::now();
-        matmul(&mut dst, m, n, k, lhs, rhs);
+        once();
         best = best.min(t.elapsed().as_secs_f64());
     }
-    std::hint::black_box(&dst);
+    std::hint::black_box(&dsts);
     best * 1e3
 }
 

@@ -3,9 +3,8 @@
 //! otherwise the `gemm` kernels candle itself uses. `SAFETHROW_BLAS=gemm` forces the latter.
 //! MKL runs its sequential layer and a large product is split here into one block of rows per
 //! learner thread (rayon's pool, sized by `train.learner_threads`); gemm splits its own.
-use std::cell::RefCell;
+use std::sync::{Mutex, OnceLock};
 use std::ffi::{CString, c_char, c_int, c_void};
-use std::sync::OnceLock;
 
 unsafe extern "C" {
     fn dlopen(filename: *const c_char, flag: c_int) -> *mut c_void;
@@ -87,6 +86,10 @@ pub struct ProductShape {
     /// Whether each operand is stored transposed (column-major).
     pub lhs_transposed: bool,
     pub rhs_transposed: bool,
+    /// 1: made whole, split over the learner's threads by `product`. More: made in this many
+    /// equal pieces along m (or, with lhs transposed, along k, accumulating), shared statically
+    /// over the threads, one thread each (the convolutions' cache-sized blocks).
+    pub pieces: usize,
 }
 
 impl ProductShape {
@@ -95,15 +98,20 @@ impl ProductShape {
     }
 }
 
-thread_local! {
-    static RECORDED: RefCell<Option<Vec<ProductShape>>> = const { RefCell::new(None) };
+/// Products noted while `record_products` runs, from any thread (an update runs on the learner's
+/// pool, not on its caller).
+static RECORDED: Mutex<Option<Vec<ProductShape>>> = Mutex::new(None);
+
+fn recorded() -> std::sync::MutexGuard<'static, Option<Vec<ProductShape>>> {
+    RECORDED.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-/// Runs `f` and returns, with its result, every product it made on this thread, in order.
+/// Runs `f` and returns, with its result, every product made meanwhile, in order. One recording
+/// at a time per process (`bench floor`).
 pub fn record_products<R>(f: impl FnOnce() -> R) -> (R, Vec<ProductShape>) {
-    RECORDED.with(|r| *r.borrow_mut() = Some(Vec::new()));
+    *recorded() = Some(Vec::new());
     let out = f();
-    (out, RECORDED.with(|r| r.borrow_mut().take().unwrap_or_default()))
+    (out, recorded().take().unwrap_or_default())
 }
 
 fn transposed(op: &Operand, inner: usize) -> bool {
@@ -144,18 +152,16 @@ const PARALLEL_FLOPS: usize = 4_000_000;
 
 /// dst[m×n] (row-major, overwritten) = lhs[m×k] · rhs[k×n], on the learner's threads.
 pub fn matmul(dst: &mut [f32], m: usize, n: usize, k: usize, lhs: Operand, rhs: Operand) {
-    record(ProductShape { m, n, k, lhs_transposed: transposed(&lhs, k), rhs_transposed: transposed(&rhs, n) });
+    record(ProductShape { m, n, k, lhs_transposed: transposed(&lhs, k), rhs_transposed: transposed(&rhs, n), pieces: 1 });
     product(dst, n, m, n, k, lhs, rhs, false, threads());
 }
 
 /// Notes a product for `record_products` (ops that run their products in pieces note the whole
 /// product once, so the floor stays that of the mathematics, not of our blocking).
 pub fn record(shape: ProductShape) {
-    RECORDED.with(|r| {
-        if let Some(v) = r.borrow_mut().as_mut() {
-            v.push(shape);
-        }
-    });
+    if let Some(v) = recorded().as_mut() {
+        v.push(shape);
+    }
 }
 
 /// dst (row stride `ldd`) = lhs · rhs, or += when `accumulate`; unrecorded; split into row blocks

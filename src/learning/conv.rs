@@ -103,12 +103,15 @@ impl Conv3x3 {
         (per_block, if flops > 4_000_000 { self.threads } else { 1 })
     }
 
-    /// Notes the whole-batch products for `bench floor`, one each: the forward's, dW's, dx's.
+    /// Notes the whole-batch products for `bench floor`, one each (the forward's, dW's, dx's),
+    /// with the number of blocks they are made in.
     fn record(&self, b: usize, o: usize, [fwd, dw, dx]: [bool; 3]) {
         let (m, k) = (b * out_side(self.h) * out_side(self.w), K * K * self.c);
+        let (per_block, threads) = self.plan(b, o);
+        let pieces = thread_ranges(b, threads).iter().map(|r| r.len().div_ceil(per_block)).sum();
         let shapes = [(m, o, k, false, false), (k, o, m, true, false), (m, k, o, false, true)];
         for ((m, n, k, lhs_transposed, rhs_transposed), _) in shapes.into_iter().zip([fwd, dw, dx]).filter(|(_, on)| *on) {
-            blas::record(ProductShape { m, n, k, lhs_transposed, rhs_transposed });
+            blas::record(ProductShape { m, n, k, lhs_transposed, rhs_transposed, pieces });
         }
     }
 }
