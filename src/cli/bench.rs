@@ -192,10 +192,16 @@ pub fn run(cfg: Config, what: What) -> Result<()> {
                 "{} {:?} batch {} ({} products, {} threads): {} products of {:.2} GFLOP per update take {:.2} ms at best; the update takes {:.2} ms: {:.2}× its floor",
                 r.algo, r.input, r.batch_size, r.blas, r.threads, r.products_per_update, r.gflop_per_update, r.floor_ms, r.measured_ms, r.measured_over_floor
             )?;
+            match r.floor_bf16_ms {
+                Some(f) => say!("  from bf16 operands (MKL's bf16 product, f32 accumulation) the products would take {f:.2} ms")?,
+                None => say!("  no bf16 floor: MKL's bf16 product is not loaded")?,
+            }
             for p in &r.products {
                 let s = &p.shape;
+                let pieces = if s.pieces > 1 { format!(" in {} pieces", s.pieces) } else { String::new() };
+                let bf16 = p.best_bf16_ms.map_or(String::new(), |t| format!(", bf16 {t:.3} ms"));
                 say!(
-                    "  {:>6} × {:>5} · {:>5} × {:>5}{}{}: {:>2} in two updates, {:.3} ms, {:.0} GFLOP/s",
+                    "  {:>6} × {:>5} · {:>5} × {:>5}{}{}{pieces}: {:>2} in two updates, {:.3} ms, {:.0} GFLOP/s{bf16}",
                     s.m, s.k, s.k, s.n, if s.lhs_transposed { " (lhs T)" } else { "" }, if s.rhs_transposed { " (rhs T)" } else { "" }, p.count, p.best_ms, p.gflop_per_s
                 )?;
             }

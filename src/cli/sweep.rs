@@ -1,7 +1,7 @@
 //! `safethrow sweep …`: batch experiments defined by a sweep file (configs/sweeps/*.json).
 use super::{print_json, say};
 use crate::config::Config;
-use crate::experiments::sweep::{CellStatus, Rates, SweepSpec, plan, run_cells};
+use crate::experiments::sweep::{CellStatus, Rates, SweepSpec, ThreadPlan, plan, run_cells};
 use anyhow::{Context, Result, bail};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -35,6 +35,15 @@ pub enum What {
         /// Threads for the evaluations (default: all cores).
         #[arg(long)]
         eval_workers: Option<usize>,
+        /// Simulation workers per cell (default: the sweep's config; not part of a cell's hash).
+        #[arg(long)]
+        workers: Option<usize>,
+        /// Learner threads per cell (default: the sweep's config; not part of a cell's hash).
+        #[arg(long)]
+        learner_threads: Option<usize>,
+        /// Allow workers + learner threads beyond the cores (a PFR worker needs a fraction of one).
+        #[arg(long)]
+        oversubscribe: bool,
     },
     /// Scripts that run the sweep elsewhere: `slurm` writes a job array (one task per cell) and
     /// a collect job that waits for it.
@@ -130,7 +139,7 @@ pub fn run(_cfg: Config, what: What) -> Result<()> {
             })?;
             say!("{} rows from {} done cells written to {}", rows.len(), rows.iter().map(|r| &r.cell).collect::<std::collections::BTreeSet<_>>().len(), path.display())
         }
-        What::Run { sweep, cells, index, eval_workers } => {
+        What::Run { sweep, cells, index, eval_workers, workers: sim_workers, learner_threads, oversubscribe } => {
             let spec = SweepSpec::load(&Config::locate(&sweep))?;
             let all = spec.cells();
             let selected: Vec<_> = match (cells, index) {
@@ -144,15 +153,25 @@ pub fn run(_cfg: Config, what: What) -> Result<()> {
                 },
                 (None, None) => all.clone(),
             };
-            // Every cell shares the base config's thread budget.
-            let tc = spec.cell_config(&selected[0])?.train;
+            // Every cell shares one thread plan: the base config's, or the one asked for here.
+            let mut tc = spec.cell_config(&selected[0])?.train;
+            let thread_plan = (sim_workers.is_some() || learner_threads.is_some() || oversubscribe).then(|| ThreadPlan {
+                workers: sim_workers.unwrap_or(tc.workers),
+                learner_threads: learner_threads.unwrap_or(tc.learner_threads),
+                oversubscribe: oversubscribe || tc.oversubscribe,
+            });
+            if let Some(p) = thread_plan {
+                (tc.workers, tc.learner_threads, tc.oversubscribe) = (p.workers, p.learner_threads, p.oversubscribe);
+            }
+            tc.validate()?;
+            tc.check_thread_budget()?;
             // SAFETY: set before any other thread of this process exists.
             unsafe { crate::learning::blas::set_learner_threads(if tc.sync { 1 } else { tc.learner_threads }) };
             let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::Relaxed));
             let workers = eval_workers.unwrap_or_else(crate::experiments::parallel::default_workers).max(1);
             let total = selected.len();
             let mut finished = 0usize;
-            let complete = run_cells(&spec, &selected, workers, &INTERRUPTED, |f| {
+            let complete = run_cells(&spec, &selected, thread_plan, workers, &INTERRUPTED, |f| {
                 finished += 1;
                 let cells: Vec<String> = f.evaluation.iter().map(|e| format!("{} K{} {:.3}", e.object, e.obstacles, e.success_rate)).collect();
                 let from = if f.continued_from > 0 { format!(" (continued from step {})", f.continued_from) } else { String::new() };

@@ -8,7 +8,7 @@
 use super::bench_learner::{LearnerBench, bench_learner, random_terminal_buffer};
 use crate::config::Config;
 use crate::learning::agent::Agent;
-use crate::learning::blas::{self, Operand, ProductShape, matmul, record_products};
+use crate::learning::blas::{self, Operand, ProductShape, record_products};
 use crate::learning::nets::InputSpec;
 use anyhow::Result;
 use rand::{Rng, SeedableRng};
@@ -27,6 +27,8 @@ pub struct ProductTime {
     pub count: usize,
     pub best_ms: f64,
     pub gflop_per_s: f64,
+    /// The same product from bf16 operands (MKL's bf16 product; None where it is absent).
+    pub best_bf16_ms: Option<f64>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -40,6 +42,8 @@ pub struct FloorReport {
     pub gflop_per_update: f64,
     /// Σ count × best time: the update if it were nothing but its products.
     pub floor_ms: f64,
+    /// The same with every product from bf16 operands (MKL only): what mixed precision could reach.
+    pub floor_bf16_ms: Option<f64>,
     pub measured_ms: f64,
     pub measured_over_floor: f64,
     pub products: Vec<ProductTime>,
@@ -67,40 +71,57 @@ pub fn products_of_one_update(cfg: &Config, input: InputSpec) -> Result<Vec<Prod
 }
 
 /// Best time of one product of this shape and layout (ms), made as the learner makes it: whole,
-/// or in its pieces shared over the threads.
-pub fn time_product(shape: &ProductShape) -> f64 {
+/// or in its pieces shared over the threads; with `bf16`, from bf16 operands (f32 accumulation).
+pub fn time_product(shape: &ProductShape, bf16: bool) -> Result<f64> {
     let ProductShape { m, n, k, lhs_transposed, rhs_transposed, pieces } = *shape;
     // One piece's shape: m is cut, or k when the left operand is transposed (dW, accumulated).
     let (pm, pk) = if pieces <= 1 { (m, k) } else if lhs_transposed { (m, k.div_ceil(pieces)) } else { (m.div_ceil(pieces), k) };
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
     let a: Vec<f32> = (0..pm * pk).map(|_| rng.gen_range(-1.0..1.0)).collect();
     let b: Vec<f32> = (0..pk * n).map(|_| rng.gen_range(-1.0..1.0)).collect();
-    let lhs = if lhs_transposed { Operand { data: &a, rs: 1, cs: pm } } else { Operand { data: &a, rs: pk, cs: 1 } };
-    let rhs = if rhs_transposed { Operand { data: &b, rs: 1, cs: pk } } else { Operand { data: &b, rs: n, cs: 1 } };
+    let (a16, b16) = if bf16 { (blas::to_bf16(&a), blas::to_bf16(&b)) } else { (Vec::new(), Vec::new()) };
+    let layout = |t: bool, rows: usize, cols: usize| if t { (1, rows) } else { (cols, 1) };
+    let ((ars, acs), (brs, bcs)) = (layout(lhs_transposed, pm, pk), layout(rhs_transposed, pk, n));
     let threads = blas::threads().clamp(1, pieces.max(1));
     let mut dsts = vec![vec![0.0f32; pm * n]; threads];
-    let mut once = || {
+    // One piece (or the whole product) on `threads` threads, accumulating for dW.
+    let piece = |dst: &mut [f32], rows: usize, threads: usize| -> Result<()> {
+        let acc = pieces > 1 && lhs_transposed;
+        if bf16 {
+            blas::product_bf16(dst, n, rows, n, pk, Operand { data: &a16, rs: ars, cs: acs }, Operand { data: &b16, rs: brs, cs: bcs }, acc, threads)
+        } else {
+            blas::product(dst, n, rows, n, pk, Operand { data: &a, rs: ars, cs: acs }, Operand { data: &b, rs: brs, cs: bcs }, acc, threads);
+            Ok(())
+        }
+    };
+    let mut once = || -> Result<()> {
         if pieces <= 1 {
-            return matmul(&mut dsts[0], m, n, k, lhs, rhs);
+            return piece(&mut dsts[0], m, blas::threads());
         }
         // Static shares, as the convolution gives each thread its images.
+        let results = std::sync::Mutex::new(Vec::<Result<()>>::new());
         rayon::scope(|s| {
             for (t, dst) in dsts.iter_mut().enumerate() {
                 let mine = (t + 1) * pieces / threads - t * pieces / threads;
-                s.spawn(move |_| (0..mine).for_each(|_| blas::product(dst, n, pm, n, pk, lhs, rhs, lhs_transposed, 1)));
+                let (piece, results) = (&piece, &results);
+                s.spawn(move |_| {
+                    let r = (0..mine).try_for_each(|_| piece(dst, pm, 1));
+                    results.lock().unwrap_or_else(|e| e.into_inner()).push(r);
+                });
             }
         });
+        results.into_inner().unwrap_or_else(|e| e.into_inner()).into_iter().collect()
     };
-    once();
+    once()?;
     let start = Instant::now();
     let mut best = f64::INFINITY;
     while start.elapsed().as_secs_f64() < TIME_PER_PRODUCT {
         let t = Instant::now();
-        once();
+        once()?;
         best = best.min(t.elapsed().as_secs_f64());
     }
     std::hint::black_box(&dsts);
-    best * 1e3
+    Ok(best * 1e3)
 }
 
 pub fn bench_floor(cfg: &Config, input: InputSpec, threads: usize, seconds: f64) -> Result<FloorReport> {
@@ -114,11 +135,13 @@ pub fn bench_floor(cfg: &Config, input: InputSpec, threads: usize, seconds: f64)
     let products: Vec<ProductTime> = counts
         .into_iter()
         .map(|(shape, count)| {
-            let best_ms = time_product(&shape);
-            ProductTime { shape, count, best_ms, gflop_per_s: shape.flops() / (best_ms * 1e6) }
+            let best_ms = time_product(&shape, false)?;
+            let best_bf16_ms = blas::has_bf16().then(|| time_product(&shape, true)).transpose()?;
+            Ok(ProductTime { shape, count, best_ms, gflop_per_s: shape.flops() / (best_ms * 1e6), best_bf16_ms })
         })
-        .collect();
+        .collect::<Result<_>>()?;
     let floor_ms = products.iter().map(|p| p.count as f64 * p.best_ms).sum::<f64>() / 2.0;
+    let floor_bf16_ms = products.iter().map(|p| p.best_bf16_ms.map(|t| p.count as f64 * t)).sum::<Option<f64>>().map(|t| t / 2.0);
     let gflop_per_update = products.iter().map(|p| p.count as f64 * p.shape.flops()).sum::<f64>() / 2.0 / 1e9;
     let learner = bench_learner(cfg, input, threads, seconds)?;
     Ok(FloorReport {
@@ -130,6 +153,7 @@ pub fn bench_floor(cfg: &Config, input: InputSpec, threads: usize, seconds: f64)
         products_per_update: shapes.len() / 2,
         gflop_per_update,
         floor_ms,
+        floor_bf16_ms,
         measured_ms: learner.ms_per_update,
         measured_over_floor: learner.ms_per_update / floor_ms,
         products,

@@ -177,7 +177,10 @@ impl SweepSpec {
     /// the files it names (the demonstration and the MJCF scene: a changed demonstration under
     /// the same name makes a cell stale), its evaluation grid and test scenes.
     pub fn cell_hash(&self, cell: &Cell) -> Result<String> {
-        let cfg = self.cell_config(cell)?;
+        let mut cfg = self.cell_config(cell)?;
+        // The machine's share (threads) is not a setting of the cell: `sweep run --workers
+        // --learner-threads` may change it without making finished cells stale.
+        ThreadPlan::default().apply(&mut cfg);
         let files = task_files_digest(&cfg)?;
         let key = serde_json::json!({ "config": cfg, "task_files": files, "evaluation": cell.evaluation, "episodes": self.evaluation.episodes, "test_seed": self.test_seed });
         Ok(format!("{:016x}", fnv1a(serde_json::to_string(&key)?.as_bytes())))
@@ -375,7 +378,38 @@ pub struct Finished<'a> {
 /// continues from it (its steps continue), one without restarts from scratch, a stale one is an
 /// error. A cell is done only once its evaluation on the test scenes is written (through a
 /// temporary file, last). Returns false if `interrupt` stopped it (the current cell checkpointed).
-pub fn run_cells(spec: &SweepSpec, cells: &[Cell], eval_workers: usize, interrupt: &std::sync::atomic::AtomicBool, mut on_finished: impl FnMut(Finished) -> Result<()>) -> Result<bool> {
+/// The threads a cell trains on: simulation workers and learner threads (`train` settings that
+/// decide speed, not results; see `cell_hash`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ThreadPlan {
+    pub workers: usize,
+    pub learner_threads: usize,
+    pub oversubscribe: bool,
+}
+
+impl Default for ThreadPlan {
+    fn default() -> Self {
+        let t = crate::pipeline::settings::TrainConfig::default();
+        Self { workers: t.workers, learner_threads: t.learner_threads, oversubscribe: t.oversubscribe }
+    }
+}
+
+impl ThreadPlan {
+    pub fn apply(&self, cfg: &mut Config) {
+        (cfg.train.workers, cfg.train.learner_threads, cfg.train.oversubscribe) = (self.workers, self.learner_threads, self.oversubscribe);
+    }
+}
+
+/// Trains and evaluates `cells` in order (see the module). `threads`, when given, replaces each
+/// cell's thread plan.
+pub fn run_cells(
+    spec: &SweepSpec,
+    cells: &[Cell],
+    threads: Option<ThreadPlan>,
+    eval_workers: usize,
+    interrupt: &std::sync::atomic::AtomicBool,
+    mut on_finished: impl FnMut(Finished) -> Result<()>,
+) -> Result<bool> {
     use crate::pipeline::run_dir::{evaluate_grid, prepare_out, read_run_config, train_in, write_grid_csv};
     use crate::pipeline::trainer::Trainer;
     use std::sync::atomic::Ordering;
@@ -393,6 +427,9 @@ pub fn run_cells(spec: &SweepSpec, cells: &[Cell], eval_workers: usize, interrup
             CellStatus::Training { .. } => {
                 let mut cfg = read_run_config(&dir)?;
                 cfg.train.steps = cell.steps;
+                if let Some(plan) = threads {
+                    plan.apply(&mut cfg);
+                }
                 continued_from = Trainer::checkpointed_steps(&dir)?;
                 if continued_from < cell.steps {
                     train_in(&cfg, &dir, true, interrupt).with_context(|| format!("cell {}", cell.id))?;
@@ -403,7 +440,11 @@ pub fn run_cells(spec: &SweepSpec, cells: &[Cell], eval_workers: usize, interrup
                 prepare_out(&dir, true)?;
                 let record = CellRecord { id: cell.id.clone(), hash: spec.cell_hash(cell)?, commit: commit.clone() };
                 crate::pipeline::atomic_file::replace_atomically(&dir.join(CELL_FILE), |tmp| Ok(std::fs::write(tmp, serde_json::to_string_pretty(&record)? + "\n")?))?;
-                train_in(&spec.cell_config(cell)?, &dir, false, interrupt).with_context(|| format!("cell {}", cell.id))?;
+                let mut cfg = spec.cell_config(cell)?;
+                if let Some(plan) = threads {
+                    plan.apply(&mut cfg);
+                }
+                train_in(&cfg, &dir, false, interrupt).with_context(|| format!("cell {}", cell.id))?;
             }
         }
         if interrupt.load(Ordering::Relaxed) {
@@ -601,6 +642,21 @@ mod tests {
         let after = s.cell_hash(c).unwrap();
         std::fs::remove_dir_all(&dir).ok();
         assert_ne!(before, after);
+    }
+
+    /// Threads decide speed, not results: a base config with another thread plan gives the same
+    /// hashes (so `sweep run --learner-threads` leaves finished cells done).
+    #[test]
+    fn the_thread_plan_is_not_part_of_the_hash() {
+        let dir = std::env::temp_dir().join(format!("safethrow-hash-threads-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let base = dir.join("base.json");
+        std::fs::write(&base, r#"{"train": {"workers": 1, "learner_threads": 2, "oversubscribe": true}}"#).unwrap();
+        let s = spec(SMALL).unwrap();
+        let threaded = spec(&SMALL.replace(r#""name": "t","#, &format!(r#""name": "t", "base_config": "{}","#, base.display()))).unwrap();
+        for (a, b) in s.cells().iter().zip(threaded.cells().iter()) {
+            assert_eq!(s.cell_hash(a).unwrap(), threaded.cell_hash(b).unwrap(), "{}", a.id);
+        }
     }
 
     #[test]

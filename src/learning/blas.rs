@@ -20,9 +20,12 @@ const MKL_THREADING_SEQUENTIAL: c_int = 1;
 
 type Sgemm = unsafe extern "C" fn(c_int, c_int, c_int, c_int, c_int, c_int, f32, *const f32, c_int, *const f32, c_int, f32, *mut f32, c_int);
 type SetLayer = unsafe extern "C" fn(c_int) -> c_int;
+/// cblas_gemm_bf16bf16f32: bf16 operands (MKL_BF16 = u16), f32 accumulation and result.
+type GemmBf16 = unsafe extern "C" fn(c_int, c_int, c_int, c_int, c_int, c_int, f32, *const u16, c_int, *const u16, c_int, f32, *mut f32, c_int);
 
 struct Mkl {
     sgemm: Sgemm,
+    gemm_bf16: Option<GemmBf16>,
 }
 
 // SAFETY: a function pointer into a loaded library that is never unloaded.
@@ -60,7 +63,9 @@ fn load_mkl() -> Option<Mkl> {
             return None;
         }
         std::mem::transmute::<*mut c_void, SetLayer>(layer)(MKL_THREADING_SEQUENTIAL);
-        Some(Mkl { sgemm: std::mem::transmute::<*mut c_void, Sgemm>(sgemm) })
+        let bf16 = dlsym(handle, c"cblas_gemm_bf16bf16f32".as_ptr());
+        let gemm_bf16 = (!bf16.is_null()).then(|| std::mem::transmute::<*mut c_void, GemmBf16>(bf16));
+        Some(Mkl { sgemm: std::mem::transmute::<*mut c_void, Sgemm>(sgemm), gemm_bf16 })
     }
 }
 
@@ -71,8 +76,8 @@ pub fn backend() -> &'static str {
 
 /// One operand: its data and its (row, column) strides; one of the two must be 1.
 #[derive(Clone, Copy)]
-pub struct Operand<'a> {
-    pub data: &'a [f32],
+pub struct Operand<'a, T = f32> {
+    pub data: &'a [T],
     pub rs: usize,
     pub cs: usize,
 }
@@ -114,7 +119,7 @@ pub fn record_products<R>(f: impl FnOnce() -> R) -> (R, Vec<ProductShape>) {
     (out, recorded().take().unwrap_or_default())
 }
 
-fn transposed(op: &Operand, inner: usize) -> bool {
+fn transposed<T>(op: &Operand<T>, inner: usize) -> bool {
     !(op.cs == 1 && op.rs >= inner)
 }
 
@@ -156,8 +161,8 @@ pub fn matmul(dst: &mut [f32], m: usize, n: usize, k: usize, lhs: Operand, rhs: 
     product(dst, n, m, n, k, lhs, rhs, false, threads());
 }
 
-/// Notes a product for `record_products` (ops that run their products in pieces note the whole
-/// product once, so the floor stays that of the mathematics, not of our blocking).
+/// Notes a product for `record_products` (ops that make a product in pieces note it once, with
+/// the number of pieces).
 pub fn record(shape: ProductShape) {
     if let Some(v) = recorded().as_mut() {
         v.push(shape);
@@ -172,12 +177,18 @@ pub fn product(dst: &mut [f32], ldd: usize, m: usize, n: usize, k: usize, lhs: O
     let Some(mkl) = MKL.get_or_init(load_mkl) else {
         return gemm_product(dst, ldd, m, n, k, lhs, rhs, accumulate, threads);
     };
+    split_rows(dst, ldd, m, n, k, lhs, threads, |d, mr, l| mkl_product(mkl, d, ldd, mr, n, k, l, rhs, accumulate));
+}
+
+/// `run(dst rows, row count, lhs rows)` on the whole product, or on one block of rows per thread
+/// when it is large enough. Static blocks: the same rows go to the same thread every time, so
+/// results do not depend on scheduling.
+#[allow(clippy::too_many_arguments)]
+fn split_rows<T: Sync>(dst: &mut [f32], ldd: usize, m: usize, n: usize, k: usize, lhs: Operand<T>, threads: usize, run: impl Fn(&mut [f32], usize, Operand<T>) + Sync) {
     let blocks = if 2 * m * n * k > PARALLEL_FLOPS { threads.min(m / 16).max(1) } else { 1 };
     if blocks == 1 {
-        return mkl_product(mkl, dst, ldd, m, n, k, lhs, rhs, accumulate);
+        return run(dst, m, lhs);
     }
-    // Static blocks: the same rows go to the same thread every time, so results do not depend
-    // on scheduling.
     let rows = m.div_ceil(blocks);
     rayon::scope(|s| {
         let mut rest = dst;
@@ -186,9 +197,43 @@ pub fn product(dst: &mut [f32], ldd: usize, m: usize, n: usize, k: usize, lhs: O
             let (mine, tail) = rest.split_at_mut((mr * ldd).min(rest.len()));
             rest = tail;
             let lhs = Operand { data: &lhs.data[i0 * lhs.rs..], ..lhs };
-            s.spawn(move |_| mkl_product(mkl, mine, ldd, mr, n, k, lhs, rhs, accumulate));
+            let run = &run;
+            s.spawn(move |_| run(mine, mr, lhs));
         }
     });
+}
+
+/// f32 to bf16, rounding to nearest even (NaN stays NaN).
+pub fn to_bf16(x: &[f32]) -> Vec<u16> {
+    x.iter()
+        .map(|v| {
+            let b = v.to_bits();
+            if v.is_nan() { ((b >> 16) | 0x40) as u16 } else { ((b + 0x7fff + ((b >> 16) & 1)) >> 16) as u16 }
+        })
+        .collect()
+}
+
+/// Whether MKL's bf16 product (bf16 operands, f32 accumulation) is loaded.
+pub fn has_bf16() -> bool {
+    MKL.get_or_init(load_mkl).as_ref().is_some_and(|m| m.gemm_bf16.is_some())
+}
+
+/// `product` with bf16 operands and f32 accumulation (MKL's cblas_gemm_bf16bf16f32); an error
+/// when MKL or its bf16 product is absent.
+#[allow(clippy::too_many_arguments)]
+pub fn product_bf16(dst: &mut [f32], ldd: usize, m: usize, n: usize, k: usize, lhs: Operand<u16>, rhs: Operand<u16>, accumulate: bool, threads: usize) -> anyhow::Result<()> {
+    assert!(m == 0 || dst.len() >= (m - 1) * ldd + n, "matmul: destination too small");
+    let Some(gemm) = MKL.get_or_init(load_mkl).as_ref().and_then(|m| m.gemm_bf16) else {
+        anyhow::bail!("bf16 products need MKL's cblas_gemm_bf16bf16f32 (scripts/setup_mkl.sh), and it is not loaded");
+    };
+    split_rows(dst, ldd, m, n, k, lhs, threads, |d, mr, l| {
+        let (ta, lda) = if !transposed(&l, k) { (CBLAS_NO_TRANS, l.rs) } else { (CBLAS_TRANS, l.cs.max(mr)) };
+        let (tb, ldb) = if !transposed(&rhs, n) { (CBLAS_NO_TRANS, rhs.rs) } else { (CBLAS_TRANS, rhs.cs.max(k)) };
+        let beta = if accumulate { 1.0 } else { 0.0 };
+        // SAFETY: as in mkl_product, with u16 (MKL_BF16) operands.
+        unsafe { gemm(CBLAS_ROW_MAJOR, ta, tb, mr as c_int, n as c_int, k as c_int, 1.0, l.data.as_ptr(), lda.max(1) as c_int, rhs.data.as_ptr(), ldb.max(1) as c_int, beta, d.as_mut_ptr(), ldd.max(1) as c_int) };
+    });
+    Ok(())
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -260,5 +305,32 @@ mod tests {
             product(&mut out, n, m, n, k, Operand { data: &a, rs: k, cs: 1 }, Operand { data: &b, rs: n, cs: 1 }, true, threads);
             assert_eq!(out, naive, "{threads} threads");
         }
+    }
+
+    /// bf16 rounds to nearest even; MKL's bf16 product (where loaded) equals the f32 product of
+    /// the rounded operands up to f32 accumulation order.
+    #[test]
+    fn bf16_rounding_and_products() {
+        // 1 + 2^-8 is halfway between bf16 neighbours 1 and 1 + 2^-7: ties go to the even one (1).
+        let x = [1.0f32, 1.0 + 1.0 / 256.0, 1.0 + 3.0 / 256.0, -2.5, f32::INFINITY];
+        let r: Vec<f32> = to_bf16(&x).iter().map(|&h| f32::from_bits((h as u32) << 16)).collect();
+        assert_eq!(r, [1.0, 1.0, 1.0 + 4.0 / 256.0, -2.5, f32::INFINITY]);
+        assert!(f32::from_bits((to_bf16(&[f32::NAN])[0] as u32) << 16).is_nan());
+        if !has_bf16() {
+            eprintln!("MKL's bf16 product is not loaded: product check skipped");
+            return;
+        }
+        let (m, n, k) = (40, 30, 50);
+        let a: Vec<f32> = (0..m * k).map(|i| ((i * 7) % 13) as f32 / 13.0 - 0.5).collect();
+        let b: Vec<f32> = (0..k * n).map(|i| ((i * 5) % 11) as f32 / 11.0 - 0.5).collect();
+        let round = |v: &[f32]| -> Vec<f32> { to_bf16(v).iter().map(|&h| f32::from_bits((h as u32) << 16)).collect() };
+        let (ar, br) = (round(&a), round(&b));
+        let mut want = vec![0.0f32; m * n];
+        product(&mut want, n, m, n, k, Operand { data: &ar, rs: k, cs: 1 }, Operand { data: &br, rs: n, cs: 1 }, false, 1);
+        let (a16, b16) = (to_bf16(&a), to_bf16(&b));
+        let mut got = vec![0.0f32; m * n];
+        product_bf16(&mut got, n, m, n, k, Operand { data: &a16, rs: k, cs: 1 }, Operand { data: &b16, rs: n, cs: 1 }, false, 1).unwrap();
+        let worst = got.iter().zip(&want).map(|(g, w)| (g - w).abs()).fold(0.0f32, f32::max);
+        assert!(worst < 1e-4, "bf16 product differs from the rounded f32 product by {worst}");
     }
 }
