@@ -80,12 +80,12 @@ pub fn run(_cfg: Config, args: Args) -> Result<()> {
         return print_json(&cells);
     }
     say!("throw when the critic values the action ≥ the threshold read on validation scenes for recall {:.2}:", args.recall)?;
-    say!("{:<9} {:>4} {:>9} {:>7} {:>7} | test: {:>8} {:>9} {:>9} {:>7} | oracle: {:>8} {:>9}", "object", "obst", "threshold", "AUC val", "AUC test", "handover", "succ|thrw", "succ all", "recall", "solvable", "HO unsolv")?;
+    say!("{:<9} {:>4} {:>9} {:>7} {:>8} | test: {:>8} {:>9} {:>8} {:>6} | oracle: {:>8} {:>9}", "object", "obst", "threshold", "AUC val", "AUC test", "handover", "succ|thrw", "succ all", "recall", "solvable", "HO unsolv")?;
     for c in &cells {
         let o = c.oracle.as_ref();
         let opt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.3}"));
         say!(
-            "{:<9} {:>4} {:>9.4} {:>7} {:>8} | {:>14.3} {:>9.3} {:>9.3} {:>7.3} | {:>16} {:>9}",
+            "{:<9} {:>4} {:>9.4} {:>7} {:>8} |       {:>8.3} {:>9.3} {:>8.3} {:>6.3} |         {:>8} {:>9}",
             c.object.name(), c.obstacles, c.threshold, opt(c.validation_auc), opt(c.test_auc), c.test.handover_rate, c.test.success_when_thrown, c.test.success_overall, c.test.recall,
             opt(o.map(|o| o.solvable)), opt(o.and_then(|o| o.handed_over_unsolvable))
         )?;
@@ -122,5 +122,5 @@ fn write_outputs(args: &Args, cells: &[HandoverCell]) -> Result<()> {
         })?;
     }
     let curves: Vec<(String, Vec<(f64, f64)>)> = cells.iter().map(|c| (format!("{} K{}", c.object.name(), c.obstacles), c.validation_roc.iter().map(|p| (p.fpr, p.tpr)).collect())).collect();
-    plot_roc(&curves, &format!("throw or hand over: critic value ROC (validation), {}", args.run.display()), &args.out.join("roc.png"))
+    plot_roc(&curves, "critic value ROC on validation scenes: succeeding (y) and failing (x) throws made", &args.out.join("roc.png"))
 }
