@@ -259,7 +259,7 @@ mod tests {
     }
 
     /// Values and all three gradients equal candle's conv2d + bias + ReLU (NCHW, OIHW weights),
-    /// on one thread and split over two, with blocks of one image and of several.
+    /// on one thread and split over two, in blocks of several images.
     #[test]
     fn matches_candle_conv2d_and_its_gradients() -> candle_core::Result<()> {
         let dev = &Device::Cpu;
