@@ -53,6 +53,9 @@ pub fn run(_cfg: Config, args: Args) -> Result<()> {
     if args.validation_episodes == 0 || args.test_episodes == 0 {
         bail!("--validation-episodes and --test-episodes must be at least 1");
     }
+    if !(0.0..=1.0).contains(&args.recall) {
+        bail!("--recall must lie in [0, 1], got {}", args.recall);
+    }
     let cfg = read_run_config(&args.run)?;
     let validation_seed = args.validation_seed.unwrap_or(cfg.train.eval_seed);
     let ranges = |s: u64, n: usize| s..s + n as u64;
