@@ -4,7 +4,7 @@ use super::{print_json, say};
 use crate::config::Config;
 use crate::experiments::handover::{Decision, decide, judged};
 use crate::experiments::parallel::default_workers;
-use crate::pipeline::run_dir::{GridCell, RealRobot, evaluate_grid, read_run_config, write_grid_csv, write_throws_csv};
+use crate::pipeline::run_dir::{Conditions, GridCell, evaluate_grid, read_run_config, write_grid_csv, write_throws_csv};
 use crate::pipeline::settings::Obstacles;
 use crate::task::objects::{ObjectKind, parse_list};
 use anyhow::{Result, bail};
@@ -40,6 +40,10 @@ pub struct Args {
     /// and/or `scene.basket_scale`) instead of the run's own.
     #[arg(long)]
     perturb: Option<PathBuf>,
+    /// Obstacles this many times the size the run trained with (every half-size, height
+    /// included): sizes the policy never saw. PFR reads them; EPR is not told.
+    #[arg(long)]
+    obstacle_scale: Option<f64>,
     /// Hand the object over instead of throwing when the run's critic values the policy's action
     /// below this (`safethrow handover` picks it on validation scenes).
     #[arg(long)]
@@ -74,14 +78,17 @@ pub fn run(_cfg: Config, args: Args) -> Result<()> {
     let seed = args.seed.unwrap_or(cfg.train.eval_seed);
     let workers = args.workers.unwrap_or_else(default_workers).max(1);
     let grid: Vec<(ObjectKind, usize)> = counts.iter().flat_map(|&k| objects.iter().map(move |&o| (o, k))).collect();
-    let real_robot = args.perturb.as_deref().map(RealRobot::read).transpose()?;
+    let mut conditions = args.perturb.as_deref().map(Conditions::read).transpose()?.unwrap_or_default();
+    if args.obstacle_scale.is_some() {
+        conditions.scene.obstacle_scale = args.obstacle_scale;
+    }
     if args.demo && args.handover_threshold.is_some() {
         bail!("--handover-threshold judges the policy's actions with its critic; the demonstration kernel has none");
     }
     if args.handover_threshold.is_some_and(|v| !v.is_finite()) {
         bail!("--handover-threshold must be a finite value");
     }
-    let cells = evaluate_grid(&args.run, &grid, args.episodes, seed, workers, args.demo, real_robot.as_ref(), args.handover_threshold.is_some())?;
+    let cells = evaluate_grid(&args.run, &grid, args.episodes, seed, workers, args.demo, &conditions, args.handover_threshold.is_some())?;
     let handover = args.handover_threshold.map(|v| cells.iter().map(|c| Ok(decide(&judged(&c.throws)?, v))).collect::<Result<Vec<_>>>()).transpose()?;
     let default_csv = if args.demo { "eval_grid_demo.csv" } else { "eval_grid.csv" };
     let csv_path = args.csv.clone().unwrap_or_else(|| args.run.join(default_csv));

@@ -9,6 +9,7 @@ mod oracle;
 mod plot;
 mod render;
 mod report;
+mod scenes;
 mod sweep;
 mod train;
 
@@ -57,6 +58,8 @@ enum Command {
     /// Throw or hand over by the critic's value: ROC on validation scenes, a threshold for a
     /// stated recall, its effect on test scenes per obstacle count, the oracle beside it.
     Handover(handover::Args),
+    /// How many obstacles the scene sampler places reliably, per count and obstacle size.
+    Scenes(scenes::Args),
     /// Batch experiments from a sweep file (configs/sweeps/*.json).
     Sweep {
         #[command(subcommand)]
@@ -96,6 +99,7 @@ pub fn run() -> Result<()> {
         Command::Eval(a) => eval::run(cfg, a),
         Command::Handover(a) => handover::run(cfg, a),
         Command::Plot(a) => plot::run(cfg, a),
+        Command::Scenes(a) => scenes::run(cfg, a),
         Command::Sweep { what } => sweep::run(cfg, what),
         Command::Report { what } => report::run(cfg, what),
         Command::Config => print_json(&cfg),

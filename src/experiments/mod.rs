@@ -9,6 +9,7 @@ pub mod fidelity;
 pub mod handover;
 pub mod oracle;
 pub mod parallel;
+pub mod scene_capacity;
 pub mod slurm;
 pub mod stats;
 pub mod sweep;

@@ -410,7 +410,7 @@ pub fn run_cells(
     interrupt: &std::sync::atomic::AtomicBool,
     mut on_finished: impl FnMut(Finished) -> Result<()>,
 ) -> Result<bool> {
-    use crate::pipeline::run_dir::{evaluate_grid, prepare_out, read_run_config, train_in, write_grid_csv};
+    use crate::pipeline::run_dir::{Conditions, evaluate_grid, prepare_out, read_run_config, train_in, write_grid_csv};
     use crate::pipeline::trainer::Trainer;
     use std::sync::atomic::Ordering;
     let out = Config::locate(&spec.out);
@@ -450,7 +450,7 @@ pub fn run_cells(
         if interrupt.load(Ordering::Relaxed) {
             return Ok(false);
         }
-        let evaluation = evaluate_grid(&dir, &cell.evaluation, spec.evaluation.episodes, spec.test_seed, eval_workers, false, None, false)?;
+        let evaluation = evaluate_grid(&dir, &cell.evaluation, spec.evaluation.episodes, spec.test_seed, eval_workers, false, &Conditions::default(), false)?;
         write_grid_csv(&dir.join(EVALUATION_FILE), &evaluation)?;
         on_finished(Finished { cell, continued_from, evaluation: &evaluation, seconds: started.elapsed().as_secs_f64() })?;
     }

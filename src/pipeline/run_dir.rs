@@ -101,42 +101,58 @@ pub struct GridCell {
     pub throws: Vec<Episode>,
 }
 
-/// The real robot's conditions an evaluation can impose on a run (`eval --perturb FILE`): its
-/// error sources and, optionally, another basket width. A file holds `{"perturb": {…}}` and/or
-/// `{"scene": {"basket_scale": 1.5}}`, nothing else.
+/// Conditions an evaluation imposes on a run instead of its own: the real robot's error sources
+/// and another basket width (`eval --perturb FILE`: `{"perturb": {…}}` and/or
+/// `{"scene": {"basket_scale": 1.5}}`), and obstacles of another size than the run trained with
+/// (`eval --obstacle-scale`, or `scene.obstacle_scale` in the file).
 #[derive(Debug, Clone, Default, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct RealRobot {
+pub struct Conditions {
     #[serde(default)]
-    pub perturb: PerturbConfig,
+    pub perturb: Option<PerturbConfig>,
     #[serde(default)]
-    pub scene: BasketWidth,
+    pub scene: SceneChanges,
 }
 
 #[derive(Debug, Clone, Default, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct BasketWidth {
+pub struct SceneChanges {
     pub basket_scale: Option<f64>,
+    /// Every obstacle half-size (or random-size bound) times this, height included.
+    pub obstacle_scale: Option<f64>,
 }
 
-impl RealRobot {
+impl Conditions {
     pub fn read(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
         serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
     }
 
-    fn apply(&self, cfg: &mut Config) -> Result<()> {
-        cfg.perturb = self.perturb.clone();
+    pub fn apply(&self, cfg: &mut Config) -> Result<()> {
+        if let Some(p) = &self.perturb {
+            cfg.perturb = p.clone();
+        }
         if let Some(s) = self.scene.basket_scale {
             cfg.scene.basket_scale = s;
+        }
+        if let Some(k) = self.scene.obstacle_scale {
+            if !(OBSTACLE_SCALES.contains(&k)) {
+                bail!("obstacle scale must be in [{}, {}], got {k}", OBSTACLE_SCALES.start(), OBSTACLE_SCALES.end());
+            }
+            let scale = |h: [f64; 3]| h.map(|v| v * k);
+            cfg.scene.obstacle_half_size = scale(cfg.scene.obstacle_half_size);
+            cfg.scene.random_obstacle_sizes = cfg.scene.random_obstacle_sizes.map(|b| b.map(scale));
         }
         cfg.validate()
     }
 }
 
+/// Obstacle sizes an evaluation may ask for, relative to the run's.
+pub const OBSTACLE_SCALES: std::ops::RangeInclusive<f64> = 0.25..=2.0;
+
 /// The run's policy (or, with `demo`, the demonstration kernel a = 0) on `episodes` scenes from
 /// `seed` per (object, obstacle count). An EPR policy reads only the count it was trained on.
-/// `real_robot`, when given, replaces the run's own error sources (`eval --perturb`); with
+/// `conditions` replace the run's own where they say so (`eval --perturb`, `--obstacle-scale`); with
 /// `with_critic` each throw carries the run's critic's value of the chosen action.
 #[allow(clippy::too_many_arguments)]
 pub fn evaluate_grid(
@@ -146,13 +162,11 @@ pub fn evaluate_grid(
     seed: u64,
     workers: usize,
     demo: bool,
-    real_robot: Option<&RealRobot>,
+    conditions: &Conditions,
     with_critic: bool,
 ) -> Result<Vec<GridCell>> {
     let mut cfg = read_run_config(dir)?;
-    if let Some(r) = real_robot {
-        r.apply(&mut cfg)?;
-    }
+    conditions.apply(&mut cfg)?;
     let tc = &cfg.train;
     let mut out = Vec::new();
     for &(object, k) in cells {
@@ -287,4 +301,33 @@ pub fn write_grid_csv(path: &Path, cells: &[GridCell]) -> Result<()> {
         Ok(w.flush()?)
     })
     .with_context(|| format!("cannot write {}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scaled(k: f64, cfg: &mut Config) -> Result<()> {
+        Conditions { perturb: None, scene: SceneChanges { basket_scale: None, obstacle_scale: Some(k) } }.apply(cfg)
+    }
+
+    #[test]
+    fn obstacle_scale_scales_every_half_size_and_bound() {
+        let mut cfg = Config::default();
+        cfg.scene.random_obstacle_sizes = Some([[0.1, 0.1, 0.2], [0.2, 0.3, 0.4]]);
+        scaled(0.5, &mut cfg).unwrap();
+        assert_eq!(cfg.scene.obstacle_half_size, [0.1, 0.1, 0.175]);
+        assert_eq!(cfg.scene.random_obstacle_sizes, Some([[0.05, 0.05, 0.1], [0.1, 0.15, 0.2]]));
+        assert_eq!(cfg.perturb, Config::default().perturb, "the run's own perturbations stay");
+        let err = scaled(3.0, &mut Config::default()).unwrap_err().to_string();
+        assert!(err.contains("obstacle scale must be in [0.25, 2]"), "{err}");
+    }
+
+    #[test]
+    fn a_conditions_file_names_only_known_keys() {
+        let c: Conditions = serde_json::from_str(r#"{"scene": {"basket_scale": 1.5, "obstacle_scale": 0.75}}"#).unwrap();
+        assert!(c.perturb.is_none() && c.scene.basket_scale == Some(1.5) && c.scene.obstacle_scale == Some(0.75));
+        let err = serde_json::from_str::<Conditions>(r#"{"scene": {"obstacle_size": 2}}"#).unwrap_err().to_string();
+        assert!(err.contains("unknown field `obstacle_size`"), "{err}");
+    }
 }

@@ -85,7 +85,7 @@ impl ThrowEnv {
     }
 
     /// Where the object waits in the gripper at the demonstration's start pose (computed once).
-    fn held_object_position(&mut self, object: ObjectKind) -> Result<[f64; 3]> {
+    pub fn held_object_position(&mut self, object: ObjectKind) -> Result<[f64; 3]> {
         if let Some(p) = self.held_positions[object.index()] {
             return Ok(p);
         }

@@ -20,7 +20,9 @@ const FIXTURES: [[f64; 4]; 3] = [[0.35, 0.75, -1.0, -0.5], [-0.12, 0.12, -0.15, 
 const HELD_OBJECT_RADIUS: f64 = 0.16;
 const TRIES_PER_OBSTACLE: usize = 1_000;
 const RESTARTS: usize = 1_000;
-const BASKET_REDRAW_EVERY: usize = 100;
+/// Restarts after which the basket is drawn again: a scene that needed this many is no longer
+/// drawn from the uniform basket distribution the policy saw.
+pub const BASKET_REDRAW_EVERY: usize = 100;
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Obstacle {
@@ -105,7 +107,8 @@ pub fn sample(cfg: &SceneConfig, n: usize, held_object: [f64; 3], rng: &mut impl
 }
 
 /// As [`sample`], reusing `scene`'s storage (no allocation once it holds OBSTACLE_SLOTS).
-pub fn sample_into(cfg: &SceneConfig, n: usize, held_object: [f64; 3], rng: &mut impl Rng, scene: &mut Scene) -> Result<()> {
+/// Returns how many times the placement started over (0: the first try placed every obstacle).
+pub fn sample_into(cfg: &SceneConfig, n: usize, held_object: [f64; 3], rng: &mut impl Rng, scene: &mut Scene) -> Result<usize> {
     if n > OBSTACLE_SLOTS {
         bail!("{n} obstacles requested but the scene has only {OBSTACLE_SLOTS} obstacle slots");
     }
@@ -117,7 +120,7 @@ pub fn sample_into(cfg: &SceneConfig, n: usize, held_object: [f64; 3], rng: &mut
             scene.basket = [rng.gen_range(cfg.basket_x[0]..=cfg.basket_x[1]), rng.gen_range(cfg.basket_y[0]..=cfg.basket_y[1]), 0.0];
         }
         if place_obstacles(cfg, n, held_object, rng, scene) {
-            return Ok(());
+            return Ok(attempt);
         }
     }
     bail!("could not place {n} obstacles without overlaps in {RESTARTS} attempts: region too small")
