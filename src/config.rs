@@ -41,12 +41,18 @@ pub struct PerturbConfig {
     /// Gripper latency added to every release (s), plus a uniform jitter in [0, release_jitter].
     pub release_delay: f64,
     pub release_jitter: f64,
+    /// The object's pose in the gripper differs from the modelled grasp by a Gaussian shift of
+    /// this standard deviation (m) along each of the two axes the fingers do not centre (the
+    /// approach axis and the pads' width) ...
+    pub grasp_shift_sd: f64,
+    /// ... and a Gaussian tilt of this standard deviation (degrees) about the closing axis.
+    pub grasp_tilt_sd_deg: f64,
 }
 
 impl Default for PerturbConfig {
     fn default() -> Self {
         // mjcf/dual_ur5e.xml: torso_head.
-        Self { depth_noise_per_m2: 0.0, camera: [0.0, 0.0, 1.21], release_delay: 0.0, release_jitter: 0.0 }
+        Self { depth_noise_per_m2: 0.0, camera: [0.0, 0.0, 1.21], release_delay: 0.0, release_jitter: 0.0, grasp_shift_sd: 0.0, grasp_tilt_sd_deg: 0.0 }
     }
 }
 
@@ -225,10 +231,19 @@ impl Config {
                 bail!("scene.random_obstacle_sizes must be [min, max] half-sizes with 0 < min <= max, got {lo:?}, {hi:?}");
             }
         let p = &self.perturb;
-        for (name, v) in [("depth_noise_per_m2", p.depth_noise_per_m2), ("release_delay", p.release_delay), ("release_jitter", p.release_jitter)] {
+        for (name, v) in [
+            ("depth_noise_per_m2", p.depth_noise_per_m2),
+            ("release_delay", p.release_delay),
+            ("release_jitter", p.release_jitter),
+            ("grasp_shift_sd", p.grasp_shift_sd),
+            ("grasp_tilt_sd_deg", p.grasp_tilt_sd_deg),
+        ] {
             if !(v >= 0.0 && v.is_finite()) {
                 bail!("perturb.{name} must be a non-negative number, got {v}");
             }
+        }
+        if p.grasp_shift_sd > 0.03 || p.grasp_tilt_sd_deg > 30.0 {
+            bail!("perturb: a grasp off by σ = {} m, {}° would not hold the object (at most 0.03 m, 30°)", p.grasp_shift_sd, p.grasp_tilt_sd_deg);
         }
         if p.release_delay + p.release_jitter > 0.5 {
             bail!("perturb: a release latency up to {:.3} s is beyond any gripper's (at most 0.5 s)", p.release_delay + p.release_jitter);

@@ -55,3 +55,27 @@ fn a_latency_beyond_any_gripper_is_refused() {
     let err = cfg.validate().unwrap_err().to_string();
     assert!(err.contains("perturb"), "{err}");
 }
+
+#[test]
+fn a_grasp_offset_moves_the_held_object_not_the_observation() {
+    let mut plain = env(PerturbConfig::default());
+    let mut off = env(PerturbConfig { grasp_shift_sd: 0.01, grasp_tilt_sd_deg: 5.0, ..Default::default() });
+    let a = [0.0; 4];
+    for seed in 0..5 {
+        plain.reset(seed, ObjectKind::Milk, 0).unwrap();
+        off.reset(seed, ObjectKind::Milk, 0).unwrap();
+        assert_eq!(plain.epr().unwrap(), off.epr().unwrap(), "the policy is not told");
+        let (r1, r2) = (plain.step(&a, false).unwrap(), off.step(&a, false).unwrap());
+        assert_eq!(r1.release.t, r2.release.t);
+        let d: f64 = (0..3).map(|i| (r1.release.pos[i] - r2.release.pos[i]).powi(2)).sum::<f64>().sqrt();
+        assert!((1e-4..0.08).contains(&d), "seed {seed}: released {d} m from the plain grasp's release point");
+    }
+    // Back on the modelled grasp (a given scene is thrown unperturbed), the simulator that held
+    // an offset grasp throws bit for bit as the plain one.
+    plain.reset(3, ObjectKind::Milk, 0).unwrap();
+    let scene = plain.scene().unwrap().clone();
+    off.reset(3, ObjectKind::Milk, 0).unwrap();
+    off.step(&a, false).unwrap();
+    off.reset_to_scene(ObjectKind::Milk, scene).unwrap();
+    assert_eq!(plain.step(&a, false).unwrap().final_pos, off.step(&a, false).unwrap().final_pos);
+}

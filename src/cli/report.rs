@@ -28,6 +28,16 @@ pub enum What {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Success against each error source's level (a CSV of source,level,success,ci95_lo,ci95_hi
+    /// with levels as multiples of the cited value; scripts/table2_sim.sh writes one) as a PNG.
+    Levels {
+        #[arg(long)]
+        csv: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, default_value = "success against error level")]
+        title: String,
+    },
 }
 
 /// One PNG per configuration (a cell id without its seed) from the cells' validation curves.
@@ -81,6 +91,11 @@ pub fn run(_cfg: Config, what: What) -> Result<()> {
                 say!("learning curves of {n} configurations in {}", out.join("curves").display())?;
             }
             Ok(())
+        }
+        What::Levels { csv, out, title } => {
+            let series = crate::report::level_plot::read_levels(&csv)?;
+            crate::report::level_plot::plot_levels(&series, &title, &out)?;
+            say!("{} sources drawn to {}", series.len(), out.display())
         }
     }
 }

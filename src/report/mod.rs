@@ -2,6 +2,7 @@
 pub mod canvas;
 pub mod heatmap;
 pub mod learning_curve;
+pub mod level_plot;
 pub mod pfr_png;
 pub mod roc_plot;
 pub mod tensorboard;

@@ -6,4 +6,4 @@ pub mod log;
 mod simulator;
 
 pub use ids::{GeomKind, SceneIds, ARM_JOINTS, OBSTACLE_SLOTS};
-pub use simulator::{BASKET_INNER_HALF_WIDTH, BASKET_WALL, ContactFlags, Simulator};
+pub use simulator::{BASKET_INNER_HALF_WIDTH, BASKET_WALL, ContactFlags, GraspOffset, Simulator};

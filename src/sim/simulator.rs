@@ -33,11 +33,27 @@ pub struct ContactFlags {
     pub object_normal_z: f64,
 }
 
+/// Where the object sits in the gripper relative to the modelled grasp: a shift in the gripper's
+/// frame (m; y is the fingers' closing axis, z the approach axis) and a tilt about the closing
+/// axis (rad), the one rotation the flat finger pads leave free.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct GraspOffset {
+    pub shift: [f64; 3],
+    pub tilt: f64,
+}
+
+impl GraspOffset {
+    pub const NONE: GraspOffset = GraspOffset { shift: [0.0; 3], tilt: 0.0 };
+}
+
 pub struct Simulator {
     data: MjData<Box<MjModel>>,
     ids: SceneIds,
     grasp_relpos: Vector3<f64>,
     grasp_relquat: UnitQuaternion<f64>,
+    /// The weld's relative pose as the model has it (relpos, relquat), restored for an
+    /// unperturbed grasp so it is bit-identical to the model's.
+    grasp_relpose: [f64; 7],
 }
 
 impl Simulator {
@@ -61,8 +77,9 @@ impl Simulator {
         // Weld eq_data layout: anchor (3), relpos (3), relquat (4, w first), torquescale.
         let grasp_relpos = Vector3::new(eq[3], eq[4], eq[5]);
         let grasp_relquat = UnitQuaternion::from_quaternion(Quaternion::new(eq[6], eq[7], eq[8], eq[9]));
+        let grasp_relpose = std::array::from_fn(|i| eq[3 + i]);
         let data = MjData::new(Box::new(model));
-        Ok(Self { data, ids, grasp_relpos, grasp_relquat })
+        Ok(Self { data, ids, grasp_relpos, grasp_relquat, grasp_relpose })
     }
 
     pub fn timestep(&self) -> f64 {
@@ -120,13 +137,29 @@ impl Simulator {
     /// Places the object where the grasp weld holds it, at rest, and switches the weld on.
     /// Call after posing the arm.
     pub fn grasp_object(&mut self) {
+        self.grasp_object_offset(&GraspOffset::NONE);
+    }
+
+    /// As [`grasp_object`](Self::grasp_object), with the object held `offset` away from the
+    /// modelled grasp: the weld's relative pose in the model is rewritten for this episode, so the
+    /// weld holds the object there until release.
+    pub fn grasp_object_offset(&mut self, offset: &GraspOffset) {
+        let relpos = self.grasp_relpos + Vector3::from(offset.shift);
+        let relquat = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), offset.tilt) * self.grasp_relquat;
+        let q = relquat.quaternion();
+        let relpose = if *offset == GraspOffset::NONE { self.grasp_relpose } else { [relpos.x, relpos.y, relpos.z, q.w, q.i, q.j, q.k] };
+        // SAFETY: a weld's eq_data is read by the constraint pass only ("safe with mj_setConst");
+        // nothing in the model is derived from it, and these are numbers, not indices.
+        let model = unsafe { self.data.model_mut() };
+        let eq = unsafe { &mut model.eq_data_mut()[self.ids.grasp_eq] };
+        eq[3..10].copy_from_slice(&relpose);
         self.data.kinematics();
         let g = self.ids.gripper_body;
         let gp = self.data.xpos()[g];
         let gq = self.data.xquat()[g];
         let grip = UnitQuaternion::from_quaternion(Quaternion::new(gq[0], gq[1], gq[2], gq[3]));
-        let pos = Vector3::new(gp[0], gp[1], gp[2]) + grip * self.grasp_relpos;
-        let rot = grip * self.grasp_relquat;
+        let pos = Vector3::new(gp[0], gp[1], gp[2]) + grip * relpos;
+        let rot = grip * relquat;
         let a = self.ids.object_qpos;
         let qpos = self.data.qpos_mut();
         qpos[a..a + 3].copy_from_slice(pos.as_slice());

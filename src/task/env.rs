@@ -11,7 +11,7 @@ use super::perturb;
 use super::reward;
 use super::scene::{self, Scene};
 use crate::config::Config;
-use crate::sim::{OBSTACLE_SLOTS, Simulator};
+use crate::sim::{GraspOffset, OBSTACLE_SLOTS, Simulator};
 use anyhow::{Context, Result};
 use rand::SeedableRng;
 
@@ -34,8 +34,10 @@ struct Episode {
     scene: Scene,
     /// The scene as the policy observes it: the true one unless `perturb` adds camera noise.
     observed: Scene,
-    /// Gripper latency added to this episode's release (s; `perturb`).
+    /// Gripper latency added to this episode's release (s) and the object's offset from the
+    /// modelled grasp (`perturb`).
     release_delay: f64,
+    grasp: GraspOffset,
     object_start: [f64; 3],
 }
 
@@ -105,9 +107,10 @@ impl ThrowEnv {
         let held = self.held_object_position(object)?;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let mut episode =
-            self.episode.take().unwrap_or_else(|| Episode { object, scene: Scene::empty(), observed: Scene::empty(), release_delay: 0.0, object_start: held });
+            self.episode.take().unwrap_or_else(|| Episode { object, scene: Scene::empty(), observed: Scene::empty(), release_delay: 0.0, grasp: GraspOffset::NONE, object_start: held });
         scene::sample_into(&self.cfg.scene, n_obstacles, held, &mut rng, &mut episode.scene)?;
-        episode.release_delay = perturb::draw(&self.cfg.perturb, seed, &episode.scene, &mut episode.observed);
+        let drawn = perturb::draw(&self.cfg.perturb, seed, &episode.scene, &mut episode.observed);
+        (episode.release_delay, episode.grasp) = (drawn.release_delay, drawn.grasp);
         episode.object = object;
         episode.object_start = held;
         self.episode = Some(episode);
@@ -119,7 +122,7 @@ impl ThrowEnv {
     pub fn reset_to_scene(&mut self, object: ObjectKind, scene: Scene) -> Result<()> {
         anyhow::ensure!(scene.obstacles.len() <= OBSTACLE_SLOTS, "{} obstacles but only {OBSTACLE_SLOTS} slots", scene.obstacles.len());
         let held = self.held_object_position(object)?;
-        self.episode = Some(Episode { object, observed: scene.clone(), scene, release_delay: 0.0, object_start: held });
+        self.episode = Some(Episode { object, observed: scene.clone(), scene, release_delay: 0.0, grasp: GraspOffset::NONE, object_start: held });
         Ok(())
     }
 
@@ -173,7 +176,7 @@ fn run_throw(
     // The repositioning to j_i is not part of the throw: the arm starts at rest there.
     let mut q_cmd = kernel.start_pose(p);
     sim.set_arm_at_rest(&q_cmd, finger_closed(episode.object));
-    sim.grasp_object();
+    sim.grasp_object_offset(&episode.grasp);
     let d_g_start = scene.basket_distance(episode.object_start);
 
     let dt = sim.timestep();

@@ -1,11 +1,12 @@
 //! The real robot's error sources, applied per episode when the config's `perturb` section sets
 //! them (the paper's Table II in simulation): the camera's depth noise on where the policy sees
-//! the basket and the obstacles (the physics keeps the true scene), and the gripper's release
-//! latency. Each level comes from a cited source (`configs/perturb/README.md`), never from
+//! the basket and the obstacles (the physics keeps the true scene), the gripper's release
+//! latency, and the object's pose in the gripper. Each level comes from a cited source (`configs/perturb/README.md`), never from
 //! matching the paper. Everything is drawn from the scene's seed, so a perturbed evaluation is
 //! as reproducible as a plain one.
 use super::scene::Scene;
 use crate::config::PerturbConfig;
+use crate::sim::GraspOffset;
 use rand::{Rng, SeedableRng};
 
 /// Keeps the perturbation's stream apart from the scene's own draws.
@@ -18,9 +19,18 @@ pub fn standard_normal(rng: &mut impl Rng) -> f64 {
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
-/// What one episode's perturbation drew: the scene as the camera reports it and the release
-/// latency (s).
-pub fn draw(cfg: &PerturbConfig, seed: u64, scene: &Scene, observed: &mut Scene) -> f64 {
+/// What one episode's perturbation drew besides the observed scene.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Drawn {
+    /// Release latency (s).
+    pub release_delay: f64,
+    pub grasp: GraspOffset,
+}
+
+/// Draws one episode's perturbation: writes the scene as the camera reports it into `observed`
+/// and returns the latency and the grasp's offset. Each source draws after the ones before it,
+/// so adding one leaves the others' draws as they were.
+pub fn draw(cfg: &PerturbConfig, seed: u64, scene: &Scene, observed: &mut Scene) -> Drawn {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ SALT);
     // Copy in place: a reset allocates nothing once the scene holds every slot.
     observed.basket = scene.basket;
@@ -33,7 +43,14 @@ pub fn draw(cfg: &PerturbConfig, seed: u64, scene: &Scene, observed: &mut Scene)
             o.centre = seen_at(cfg, o.centre, &mut rng);
         }
     }
-    cfg.release_delay + cfg.release_jitter * rng.r#gen::<f64>()
+    let release_delay = cfg.release_delay + cfg.release_jitter * rng.r#gen::<f64>();
+    let mut grasp = GraspOffset::NONE;
+    if cfg.grasp_shift_sd > 0.0 || cfg.grasp_tilt_sd_deg > 0.0 {
+        // Gripper frame: y closes the fingers (they centre the object there), z approaches.
+        grasp.shift = [cfg.grasp_shift_sd * standard_normal(&mut rng), 0.0, cfg.grasp_shift_sd * standard_normal(&mut rng)];
+        grasp.tilt = cfg.grasp_tilt_sd_deg.to_radians() * standard_normal(&mut rng);
+    }
+    Drawn { release_delay, grasp }
 }
 
 /// A point as a depth camera locates it: displaced along the line of sight by a Gaussian error
@@ -61,9 +78,9 @@ mod tests {
     #[test]
     fn off_by_default_sees_the_true_scene() {
         let mut seen = Scene::empty();
-        let delay = draw(&PerturbConfig::default(), 3, &scene(), &mut seen);
+        let drawn = draw(&PerturbConfig::default(), 3, &scene(), &mut seen);
         assert_eq!(seen, scene());
-        assert_eq!(delay, 0.0);
+        assert_eq!(drawn, Drawn { release_delay: 0.0, grasp: GraspOffset::NONE });
     }
 
     #[test]
@@ -94,9 +111,29 @@ mod tests {
     fn release_latency_lies_in_its_window_and_follows_the_seed() {
         let cfg = PerturbConfig { release_delay: 0.02, release_jitter: 0.01, ..Default::default() };
         let mut seen = Scene::empty();
-        let delays: Vec<f64> = (0..500).map(|s| draw(&cfg, s, &scene(), &mut seen)).collect();
+        let delays: Vec<f64> = (0..500).map(|s| draw(&cfg, s, &scene(), &mut seen).release_delay).collect();
         assert!(delays.iter().all(|d| (0.02..=0.03).contains(d)));
         assert!(delays.iter().cloned().fold(f64::INFINITY, f64::min) < 0.0205 && delays.iter().cloned().fold(0.0, f64::max) > 0.0295);
-        assert_eq!(draw(&cfg, 7, &scene(), &mut seen), delays[7]);
+        assert_eq!(draw(&cfg, 7, &scene(), &mut seen).release_delay, delays[7]);
+    }
+
+    #[test]
+    fn grasp_offsets_have_the_stated_spread_and_leave_the_other_draws() {
+        let base = PerturbConfig { depth_noise_per_m2: 0.0016, release_delay: 0.02, release_jitter: 0.01, ..Default::default() };
+        let cfg = PerturbConfig { grasp_shift_sd: 0.004, grasp_tilt_sd_deg: 3.0, ..base.clone() };
+        let (mut seen, mut seen_base) = (Scene::empty(), Scene::empty());
+        let (mut sx, mut sz, mut st, n) = (0.0, 0.0, 0.0, 4000);
+        for seed in 0..n {
+            let d = draw(&cfg, seed, &scene(), &mut seen);
+            let b = draw(&base, seed, &scene(), &mut seen_base);
+            assert_eq!((d.release_delay, &seen), (b.release_delay, &seen_base), "seed {seed}: camera and latency draws unchanged");
+            assert_eq!(d.grasp.shift[1], 0.0, "the fingers centre the object along their closing axis");
+            sx += d.grasp.shift[0].powi(2);
+            sz += d.grasp.shift[2].powi(2);
+            st += d.grasp.tilt.powi(2);
+        }
+        let rms = |s: f64| (s / n as f64).sqrt();
+        assert!((rms(sx) / 0.004 - 1.0).abs() < 0.05 && (rms(sz) / 0.004 - 1.0).abs() < 0.05, "{} {}", rms(sx), rms(sz));
+        assert!((rms(st) / 3f64.to_radians() - 1.0).abs() < 0.05, "{}", rms(st));
     }
 }

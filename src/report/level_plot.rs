@@ -1,0 +1,79 @@
+//! Success against the level of each error source (Table II in simulation), the level given as a
+//! multiple of its cited value so every source shares one axis; 95 % intervals as whiskers.
+use super::canvas::Rgb;
+use super::learning_curve::Axes;
+use crate::pipeline::run_log::read_csv;
+use anyhow::{Result, bail};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+const COLOURS: [Rgb; 6] = [[40, 110, 200], [210, 50, 40], [60, 160, 80], [150, 80, 190], [230, 140, 20], [90, 90, 90]];
+
+/// One row of a levels CSV: `source,level,success,ci95_lo,ci95_hi` (level 0 is no error).
+#[derive(Debug, Clone, serde::Deserialize)]
+pub struct LevelRow {
+    pub source: String,
+    pub level: f64,
+    pub success: f64,
+    pub ci95_lo: f64,
+    pub ci95_hi: f64,
+}
+
+/// Reads the rows and groups them per source, each sorted by level.
+pub fn read_levels(path: &Path) -> Result<BTreeMap<String, Vec<LevelRow>>> {
+    let rows: Vec<LevelRow> = read_csv(path)?;
+    if rows.is_empty() {
+        bail!("{}: no rows", path.display());
+    }
+    let mut by_source: BTreeMap<String, Vec<LevelRow>> = BTreeMap::new();
+    for r in rows {
+        if !(r.level >= 0.0 && r.level.is_finite()) || !(0.0..=1.0).contains(&r.success) {
+            bail!("{}: source {} has level {} and success {}: levels are ≥ 0, successes in [0, 1]", path.display(), r.source, r.level, r.success);
+        }
+        by_source.entry(r.source.clone()).or_default().push(r);
+    }
+    for rows in by_source.values_mut() {
+        rows.sort_by(|a, b| a.level.total_cmp(&b.level));
+    }
+    Ok(by_source)
+}
+
+pub fn plot_levels(series: &BTreeMap<String, Vec<LevelRow>>, title: &str, path: &Path) -> Result<()> {
+    let max_level = series.values().flatten().map(|r| r.level).fold(0.0, f64::max);
+    let mut axes = Axes::with_x_label(max_level.max(2.0), title, "level / cited level");
+    for (i, rows) in series.values().enumerate() {
+        let colour = COLOURS[i % COLOURS.len()];
+        let pts: Vec<(f64, f64)> = rows.iter().map(|r| (r.level, r.success)).collect();
+        axes.curve(&pts, 2, colour);
+        for r in rows {
+            let x = axes.x(r.level);
+            axes.canvas.line((x, axes.y(r.ci95_lo)), (x, axes.y(r.ci95_hi)), 1, colour);
+            axes.canvas.line((x - 4.0, axes.y(r.success)), (x + 4.0, axes.y(r.success)), 2, colour);
+        }
+    }
+    let legend: Vec<(&str, Rgb)> = series.keys().enumerate().map(|(i, name)| (name.as_str(), COLOURS[i % COLOURS.len()])).collect();
+    axes.legend(&legend);
+    axes.canvas.save_png(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn levels_group_per_source_in_order_and_bad_rows_are_named() {
+        let dir = std::env::temp_dir().join(format!("safethrow_levels_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let csv = dir.join("levels.csv");
+        std::fs::write(&csv, "source,level,success,ci95_lo,ci95_hi\nlatency,2,0.5,0.45,0.55\nlatency,0,0.9,0.87,0.93\ncamera,1,0.9,0.87,0.93\n").unwrap();
+        let s = read_levels(&csv).unwrap();
+        assert_eq!(s.keys().collect::<Vec<_>>(), ["camera", "latency"]);
+        assert_eq!(s["latency"].iter().map(|r| r.level).collect::<Vec<_>>(), [0.0, 2.0]);
+        plot_levels(&s, "t", &dir.join("levels.png")).unwrap();
+        assert!(std::fs::metadata(dir.join("levels.png")).unwrap().len() > 1000);
+        std::fs::write(&csv, "source,level,success,ci95_lo,ci95_hi\nlatency,-1,0.5,0.45,0.55\n").unwrap();
+        let err = read_levels(&csv).unwrap_err().to_string();
+        assert!(err.contains("source latency has level -1"), "{err}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}
