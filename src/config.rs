@@ -44,9 +44,17 @@ pub struct PerturbConfig {
     /// The object's pose in the gripper differs from the modelled grasp by a Gaussian shift of
     /// this standard deviation (m) along each of the two axes the fingers do not centre (the
     /// approach axis and the pads' width) ...
+    #[serde(skip_serializing_if = "is_zero")]
     pub grasp_shift_sd: f64,
     /// ... and a Gaussian tilt of this standard deviation (degrees) about the closing axis.
+    /// (Both are left out of a written config while zero, so the configs and sweep-cell hashes
+    /// of runs made before they existed stay as they were.)
+    #[serde(skip_serializing_if = "is_zero")]
     pub grasp_tilt_sd_deg: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 impl Default for PerturbConfig {

@@ -173,3 +173,28 @@ fn a_cell_outside_the_sweep_is_a_one_line_error() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The committed sweep results stay valid: every committed cell folder of the shipped sweeps
+/// (one with a cell.json) is still `done` under the current settings. A config key added with a
+/// default that changes the hash of every cell (a new field written into every config) fails here
+/// before it silently makes hours of committed results stale.
+#[test]
+fn committed_sweep_cells_stay_done() {
+    use safethrow::experiments::sweep::{CellStatus, SweepSpec, cell_status};
+    let mut checked = 0;
+    for sweep in ["configs/sweeps/table1.json", "configs/sweeps/grid_ablation.json"] {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(sweep);
+        let spec = SweepSpec::load(&path).unwrap();
+        let out = Path::new(env!("CARGO_MANIFEST_DIR")).join(&spec.out);
+        for cell in spec.cells() {
+            let dir = out.join(&cell.id);
+            if !dir.join("evaluation.csv").exists() {
+                continue;
+            }
+            let status = cell_status(&spec, &cell, &dir).unwrap();
+            assert!(matches!(status, CellStatus::Done), "{sweep}: committed cell {} is now {status:?}", cell.id);
+            checked += 1;
+        }
+    }
+    assert!(checked >= 20, "only {checked} committed cells found");
+}
