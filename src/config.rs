@@ -25,6 +25,25 @@ pub struct Config {
     pub train: TrainConfig,
     /// The real robot's error sources (Table II in simulation); all off by default.
     pub perturb: PerturbConfig,
+    /// Extension: a new instance of the training object every training episode (evaluations
+    /// throw it as modelled). Off by default, the paper's protocol; left out of a written config
+    /// while off.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub object_randomization: Option<ObjectRandomization>,
+}
+
+/// Ranges the training object is drawn from, uniformly and independently per episode.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectRandomization {
+    /// Mass times a factor in [min, max].
+    pub mass: [f64; 2],
+    /// Every length of the object times a factor in [min, max] (primitive geoms only).
+    pub size: [f64; 2],
+    /// Centre of mass moved by up to this along each of the object's axes (m).
+    pub com_shift: f64,
+    /// Sliding friction of its contacts times a factor in [min, max].
+    pub friction: [f64; 2],
 }
 
 /// Error sources of the real robot, applied to every scene `reset` draws when set
@@ -143,6 +162,7 @@ impl Default for Config {
             learner: LearnerConfig::default(),
             train: TrainConfig::default(),
             perturb: PerturbConfig::default(),
+            object_randomization: None,
         }
     }
 }
@@ -255,6 +275,16 @@ impl Config {
         }
         if p.release_delay + p.release_jitter > 0.5 {
             bail!("perturb: a release latency up to {:.3} s is beyond any gripper's (at most 0.5 s)", p.release_delay + p.release_jitter);
+        }
+        if let Some(r) = &self.object_randomization {
+            for (name, [lo, hi], limits) in [("mass", r.mass, [0.1, 3.0]), ("size", r.size, [0.8, 1.2]), ("friction", r.friction, [0.1, 3.0])] {
+                if !(limits[0] <= lo && lo <= hi && hi <= limits[1]) {
+                    bail!("object_randomization.{name} must be [min, max] factors with {} <= min <= max <= {}, got {lo}, {hi}", limits[0], limits[1]);
+                }
+            }
+            if !(0.0..=0.03).contains(&r.com_shift) {
+                bail!("object_randomization.com_shift must be in [0, 0.03] m, got {}", r.com_shift);
+            }
         }
         let sim = &self.sim;
         if !(sim.rest_speed > 0.0 && sim.rest_time >= 0.0 && sim.post_release_cap > 0.0) {

@@ -30,6 +30,9 @@ pub trait Task {
     /// Starts the episode whose scene is drawn from `scene_seed`, writing its observation.
     fn reset(&mut self, scene_seed: u64, obs: &mut Vec<f32>) -> Result<()>;
     fn step(&mut self, action: &[f32]) -> Result<StepResult>;
+    /// Training tasks draw a new object per episode where the config asks for it; evaluation
+    /// tasks never call this and throw the object as modelled.
+    fn randomize_object(&mut self, _on: bool) {}
 }
 
 impl<T: Task + ?Sized> Task for Box<T> {
@@ -44,6 +47,9 @@ impl<T: Task + ?Sized> Task for Box<T> {
     }
     fn step(&mut self, action: &[f32]) -> Result<StepResult> {
         (**self).step(action)
+    }
+    fn randomize_object(&mut self, on: bool) {
+        (**self).randomize_object(on)
     }
 }
 
@@ -133,6 +139,10 @@ impl Task for ThrowTask {
         }
         debug_assert_eq!(obs.len(), self.input.dim());
         Ok(())
+    }
+
+    fn randomize_object(&mut self, on: bool) {
+        self.env.randomize_object(on);
     }
 
     fn step(&mut self, action: &[f32]) -> Result<StepResult> {

@@ -313,6 +313,7 @@ impl Trainer {
     pub fn run_sync(&mut self, make_task: MakeTask, stop: &AtomicBool) -> Result<()> {
         crate::learning::denormals::flush_denormals_on_this_thread();
         let mut task = make_task()?;
+        task.randomize_object(true);
         let mut obs = Vec::new();
         let act_dim = self.agent.spec.act_dim;
         let explore = self.agent.explore();

@@ -140,6 +140,7 @@ impl Trainer {
 fn worker(w: usize, shared: &Shared, tx: channel::Sender<Finished>, make_task: MakeTask, plan: Plan) -> Result<()> {
     let Plan { explore, warmup_noise, act_dim, total, learning_starts, seed, start } = plan;
     let mut task = make_task()?;
+    task.randomize_object(true);
     let mut rng = ChaCha8Rng::seed_from_u64(splitmix64(seed ^ splitmix64(w as u64 + 1) ^ start));
     let mut policy = shared.policy.lock().map_err(|_| anyhow!("policy lock poisoned"))?.clone();
     loop {

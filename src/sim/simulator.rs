@@ -1,5 +1,6 @@
 //! One MuJoCo model + data pair (each worker owns one), with the operations a throw needs.
 use super::ids::{GeomKind, OBSTACLE_SLOTS, SceneIds};
+use super::object_variant::{NominalObject, ObjectVariant};
 use anyhow::{Context, Result, bail};
 use mujoco_rs::prelude::*;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
@@ -54,6 +55,9 @@ pub struct Simulator {
     /// The weld's relative pose as the model has it (relpos, relquat), restored for an
     /// unperturbed grasp so it is bit-identical to the model's.
     grasp_relpose: [f64; 7],
+    nominal_object: NominalObject,
+    /// The object the model holds now (`set_object_variant`).
+    object_variant: ObjectVariant,
 }
 
 impl Simulator {
@@ -78,8 +82,9 @@ impl Simulator {
         let grasp_relpos = Vector3::new(eq[3], eq[4], eq[5]);
         let grasp_relquat = UnitQuaternion::from_quaternion(Quaternion::new(eq[6], eq[7], eq[8], eq[9]));
         let grasp_relpose = std::array::from_fn(|i| eq[3 + i]);
+        let nominal_object = NominalObject::capture(&model, &ids);
         let data = MjData::new(Box::new(model));
-        Ok(Self { data, ids, grasp_relpos, grasp_relquat, grasp_relpose })
+        Ok(Self { data, ids, grasp_relpos, grasp_relquat, grasp_relpose, nominal_object, object_variant: ObjectVariant::NOMINAL })
     }
 
     pub fn timestep(&self) -> f64 {
@@ -169,6 +174,21 @@ impl Simulator {
         self.data.qvel_mut()[d..d + 6].fill(0.0);
         self.data.eq_active_mut()[self.ids.grasp_eq] = true;
         self.data.kinematics();
+    }
+
+    /// Makes the object `v` for the throws that follow (`ObjectVariant::NOMINAL`: as modelled,
+    /// bit for bit). Call before `reset`: the model's derived constants are recomputed.
+    pub fn set_object_variant(&mut self, v: &ObjectVariant) -> Result<()> {
+        if *v == self.object_variant {
+            return Ok(());
+        }
+        // SAFETY: see `NominalObject::apply`; `set_const` then recomputes what MuJoCo derives
+        // from masses (inverse weights, subtree masses, the solver's inertia scale).
+        let model = unsafe { self.data.model_mut() };
+        self.nominal_object.apply(model, v)?;
+        self.data.set_const();
+        self.object_variant = *v;
+        Ok(())
     }
 
     /// Switches the grasp weld off and opens the fingers.
@@ -280,7 +300,7 @@ impl Simulator {
         let d = self.ids.object_dof;
         let qvel = self.data.qvel();
         let n = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
-        n(&qvel[d..d + 3]) + n(&qvel[d + 3..d + 6]) * self.ids.object_radius
+        n(&qvel[d..d + 3]) + n(&qvel[d + 3..d + 6]) * self.ids.object_radius * self.object_variant.size_scale
     }
 
     /// Linear velocity of the object's body origin (world frame).

@@ -10,10 +10,10 @@ use super::outcome::{Release, ThrowOutcome, TracePoint};
 use super::perturb;
 use super::reward;
 use super::scene::{self, Scene};
-use crate::config::Config;
-use crate::sim::{GraspOffset, OBSTACLE_SLOTS, Simulator};
+use crate::config::{Config, ObjectRandomization};
+use crate::sim::{GraspOffset, OBSTACLE_SLOTS, ObjectVariant, Simulator};
 use anyhow::{Context, Result};
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 
 /// Finger opening when released (m): the gripper's full stroke.
 pub const FINGER_OPEN: f64 = 0.07;
@@ -25,7 +25,24 @@ const FINGER_FACE_AT_ZERO: f64 = 0.01;
 const TRACE_DT: f64 = 0.01;
 
 pub fn finger_closed(object: ObjectKind) -> f64 {
-    object.grip_half_width() - FINGER_FACE_AT_ZERO + FINGER_CLEARANCE
+    finger_closed_on(object, 1.0)
+}
+
+/// The same for the object scaled by `size_scale` (a randomized training object).
+fn finger_closed_on(object: ObjectKind, size_scale: f64) -> f64 {
+    object.grip_half_width() * size_scale - FINGER_FACE_AT_ZERO + FINGER_CLEARANCE
+}
+
+/// Keeps the object randomization's stream apart from the scene's and the perturbation's.
+const OBJECT_SALT: u64 = 0x6f62_6a65_6374;
+
+/// One draw of the training object from the configured ranges.
+fn draw_object(r: &ObjectRandomization, seed: u64) -> ObjectVariant {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ OBJECT_SALT);
+    let mut within = |[lo, hi]: [f64; 2]| if lo < hi { rng.gen_range(lo..=hi) } else { lo };
+    let (mass_scale, size_scale, friction_scale) = (within(r.mass), within(r.size), within(r.friction));
+    let com_shift = std::array::from_fn(|_| within([-r.com_shift, r.com_shift]));
+    ObjectVariant { mass_scale, size_scale, com_shift, friction_scale }
 }
 
 #[derive(Debug, Clone)]
@@ -38,6 +55,8 @@ struct Episode {
     /// modelled grasp (`perturb`).
     release_delay: f64,
     grasp: GraspOffset,
+    /// The object as thrown: as modelled unless training randomizes it.
+    variant: ObjectVariant,
     object_start: [f64; 3],
 }
 
@@ -50,6 +69,8 @@ pub struct ThrowEnv {
     /// Per object: where it waits in the gripper at the demonstration's start pose.
     held_positions: Vec<Option<[f64; 3]>>,
     episode: Option<Episode>,
+    /// Draw the object anew each reset (`randomize_object`; training tasks only).
+    randomize_object: bool,
 }
 
 impl ThrowEnv {
@@ -62,7 +83,13 @@ impl ThrowEnv {
         let mjcf_dir = Config::locate(&cfg.mjcf_dir);
         let sims = (0..ObjectKind::ALL.len()).map(|_| None).collect();
         let held_positions = vec![None; ObjectKind::ALL.len()];
-        Ok(Self { cfg: cfg.clone(), mjcf_dir, kernel, action_box, sims, held_positions, episode: None })
+        Ok(Self { cfg: cfg.clone(), mjcf_dir, kernel, action_box, sims, held_positions, episode: None, randomize_object: false })
+    }
+
+    /// With `on`, every later reset draws the object from the config's `object_randomization`
+    /// (nothing changes without one). Training turns it on; evaluations never do.
+    pub fn randomize_object(&mut self, on: bool) {
+        self.randomize_object = on;
     }
 
     pub fn config(&self) -> &Config {
@@ -107,10 +134,14 @@ impl ThrowEnv {
         let held = self.held_object_position(object)?;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let mut episode =
-            self.episode.take().unwrap_or_else(|| Episode { object, scene: Scene::empty(), observed: Scene::empty(), release_delay: 0.0, grasp: GraspOffset::NONE, object_start: held });
+            self.episode.take().unwrap_or_else(|| Episode { object, scene: Scene::empty(), observed: Scene::empty(), release_delay: 0.0, grasp: GraspOffset::NONE, variant: ObjectVariant::NOMINAL, object_start: held });
         scene::sample_into(&self.cfg.scene, n_obstacles, held, &mut rng, &mut episode.scene)?;
         let drawn = perturb::draw(&self.cfg.perturb, seed, &episode.scene, &mut episode.observed);
         (episode.release_delay, episode.grasp) = (drawn.release_delay, drawn.grasp);
+        episode.variant = match (&self.cfg.object_randomization, self.randomize_object) {
+            (Some(r), true) => draw_object(r, seed),
+            _ => ObjectVariant::NOMINAL,
+        };
         episode.object = object;
         episode.object_start = held;
         self.episode = Some(episode);
@@ -122,7 +153,7 @@ impl ThrowEnv {
     pub fn reset_to_scene(&mut self, object: ObjectKind, scene: Scene) -> Result<()> {
         anyhow::ensure!(scene.obstacles.len() <= OBSTACLE_SLOTS, "{} obstacles but only {OBSTACLE_SLOTS} slots", scene.obstacles.len());
         let held = self.held_object_position(object)?;
-        self.episode = Some(Episode { object, observed: scene.clone(), scene, release_delay: 0.0, grasp: GraspOffset::NONE, object_start: held });
+        self.episode = Some(Episode { object, observed: scene.clone(), scene, release_delay: 0.0, grasp: GraspOffset::NONE, variant: ObjectVariant::NOMINAL, object_start: held });
         Ok(())
     }
 
@@ -151,6 +182,7 @@ impl ThrowEnv {
         let episode = episode.as_ref().context("step before reset")?;
         // reset() loaded this object's simulator.
         let sim = sims[episode.object.index()].as_mut().context("step before reset")?;
+        sim.set_object_variant(&episode.variant).with_context(|| format!("randomizing the {}", episode.object.name()))?;
         Ok(run_throw(sim, kernel, &params, episode, &cfg.sim, trace))
     }
 }
@@ -175,7 +207,7 @@ fn run_throw(
     }
     // The repositioning to j_i is not part of the throw: the arm starts at rest there.
     let mut q_cmd = kernel.start_pose(p);
-    sim.set_arm_at_rest(&q_cmd, finger_closed(episode.object));
+    sim.set_arm_at_rest(&q_cmd, finger_closed_on(episode.object, episode.variant.size_scale));
     sim.grasp_object_offset(&episode.grasp);
     let d_g_start = scene.basket_distance(episode.object_start);
 
