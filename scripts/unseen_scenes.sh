@@ -33,6 +33,14 @@ for s in "${scales[@]}"; do
     echo "[$(date -u +%H:%M:%S)] EPR, obstacles x$s, count $epr_count"
     $st eval --run "$epr" --obstacles "$epr_count" --obstacle-scale "$s" --episodes 500 --seed 700000000 --csv "$out/epr_scale$s.csv" > /dev/null
   fi
+  # How many of these scenes any safe throw solves at all (the CEM oracle, milk, first 100 test
+  # scenes at 3 obstacles): larger obstacles block more arcs, whatever the policy reads.
+  if [[ ",$counts," == *",3,"* ]] && [ ! -s "$out/oracle_scale${s}_k3.json" ]; then
+    echo "$(python3 -c 'import json,sys; print(json.dumps({"scene": {"obstacle_half_size": [0.2 * float(sys.argv[1]), 0.2 * float(sys.argv[1]), 0.35 * float(sys.argv[1])]}}))' "$s")" > "$out/.scale.json"
+    echo "[$(date -u +%H:%M:%S)] oracle, obstacles x$s, 3 obstacles"
+    $st --config "$out/.scale.json" oracle --obstacles 3 --episodes 100 --seed 700000000 --budget 200 --json > "$out/oracle_scale${s}_k3.json"
+    rm -f "$out/.scale.json"
+  fi
 done
 python3 - "$out" "$pfr" "$epr" "$epr_count" <<'PY'
 import csv, json, sys, pathlib
@@ -76,6 +84,12 @@ for obj in objects:
         lines.append(f"| SAC-PFR15 | {k} | " + " | ".join(cell("pfr", s, k, obj) for s in scales) + " |")
     lines.append(f"| SAC-EPR | {epr_count} | " + " | ".join(cell("epr", s, epr_count, obj) for s in scales) + " |")
     lines.append(f"| SAC-EPR | other counts | " + " | ".join("cannot read" for _ in scales) + " |")
+def solvable(s):
+    f = out / f"oracle_scale{s}_k3.json"
+    return f'{json.load(open(f))["solvable_fraction"]:.2f}' if f.exists() else "—"
+lines += ["", "The CEM oracle's solvable share at 3 obstacles (milk, the first 100 test scenes, 200 throws a scene; a lower bound):", "",
+          "| | " + " | ".join(f"×{s}" for s in scales) + " |", "| --- |" + " --- |" * len(scales),
+          "| solvable | " + " | ".join(solvable(s) for s in scales) + " |"]
 (out / "summary.md").write_text("\n".join(lines) + "\n")
 print("\n".join(lines))
 PY

@@ -3,6 +3,7 @@
 //! otherwise the `gemm` kernels candle itself uses. `SAFETHROW_BLAS=gemm` forces the latter.
 //! MKL runs its sequential layer and a large product is split here into one block of rows per
 //! learner thread (rayon's pool, sized by `train.learner_threads`); gemm splits its own.
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Mutex, OnceLock};
 use std::ffi::{CString, c_char, c_int, c_void};
 
@@ -106,6 +107,8 @@ impl ProductShape {
 /// Products noted while `record_products` runs, from any thread (an update runs on the learner's
 /// pool, not on its caller).
 static RECORDED: Mutex<Option<Vec<ProductShape>>> = Mutex::new(None);
+/// Whether a recording runs: read on every product, so an ordinary update never takes the lock.
+static RECORDING: AtomicBool = AtomicBool::new(false);
 
 fn recorded() -> std::sync::MutexGuard<'static, Option<Vec<ProductShape>>> {
     RECORDED.lock().unwrap_or_else(|e| e.into_inner())
@@ -115,7 +118,9 @@ fn recorded() -> std::sync::MutexGuard<'static, Option<Vec<ProductShape>>> {
 /// at a time per process (`bench floor`).
 pub fn record_products<R>(f: impl FnOnce() -> R) -> (R, Vec<ProductShape>) {
     *recorded() = Some(Vec::new());
+    RECORDING.store(true, Ordering::SeqCst);
     let out = f();
+    RECORDING.store(false, Ordering::SeqCst);
     (out, recorded().take().unwrap_or_default())
 }
 
@@ -164,6 +169,9 @@ pub fn matmul(dst: &mut [f32], m: usize, n: usize, k: usize, lhs: Operand, rhs: 
 /// Notes a product for `record_products` (ops that make a product in pieces note it once, with
 /// the number of pieces).
 pub fn record(shape: ProductShape) {
+    if !RECORDING.load(Ordering::Relaxed) {
+        return;
+    }
     if let Some(v) = recorded().as_mut() {
         v.push(shape);
     }
@@ -269,6 +277,21 @@ fn gemm_product(dst: &mut [f32], ldd: usize, m: usize, n: usize, k: usize, lhs: 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A recording sees the products made while it runs (other tests may add theirs: they share
+    /// the process), and products after it go nowhere.
+    #[test]
+    fn recordings_see_their_products() {
+        let (a, b) = (vec![1.0f32; 3 * 11], vec![1.0f32; 11 * 2]);
+        let mut out = vec![0.0; 6];
+        let mul = |out: &mut [f32]| matmul(out, 3, 2, 11, Operand { data: &a, rs: 11, cs: 1 }, Operand { data: &b, rs: 2, cs: 1 });
+        let ((), shapes) = record_products(|| mul(&mut out));
+        let mine = ProductShape { m: 3, n: 2, k: 11, lhs_transposed: false, rhs_transposed: false, pieces: 1 };
+        assert!(shapes.contains(&mine), "{shapes:?}");
+        mul(&mut out);
+        assert!(recorded().is_none() && !RECORDING.load(Ordering::Relaxed));
+        assert_eq!(out, vec![11.0; 6]);
+    }
 
     /// Whichever backend is active, products with transposed operands match a naive loop.
     #[test]
