@@ -57,6 +57,9 @@ pub struct ReprAxes {
     /// Other seeds for some algorithms (Table I: one seed for TD3- and DDPG-PFR).
     #[serde(default)]
     pub seeds_by_algorithm: BTreeMap<String, Vec<u64>>,
+    /// Other budgets for some grids (the grid ablation: grid 30 gets what a ~1.5 h cell allows).
+    #[serde(default)]
+    pub steps_by_grid: BTreeMap<usize, u64>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -110,6 +113,10 @@ impl SweepSpec {
                 ensure!(self.algorithms.iter().any(|x| x.name() == algo), "{name}.seeds_by_algorithm names '{algo}', which is not one of the sweep's algorithms");
                 nonempty_unique(&format!("{name}.seeds_by_algorithm.{algo}"), seeds)?;
             }
+            for (grid, steps) in &a.steps_by_grid {
+                ensure!(a.grids.contains(grid), "{name}.steps_by_grid names grid {grid}, which is not one of {name}.grids");
+                ensure!(*steps > 0, "{name}.steps_by_grid.{grid} must be at least 1");
+            }
             if name == "epr" {
                 ensure!(a.grids.is_empty(), "epr.grids: EPR has no grid");
                 ensure!(!a.train_obstacles.contains(&Obstacles::Mixed), "epr.train_obstacles: an EPR policy needs a fixed obstacle count, not 'mixed'");
@@ -138,7 +145,8 @@ impl SweepSpec {
                         for &object in &self.objects {
                             for &seed in seeds {
                                 let evaluation = self.evaluation_of(repr, train_obstacles);
-                                out.push(Cell { id: cell_id(algo, repr, grid, train_obstacles, object, seed), algo, repr, grid, train_obstacles, object, seed, steps: a.steps, evaluation });
+                                let steps = grid.and_then(|g| a.steps_by_grid.get(&g)).copied().unwrap_or(a.steps);
+                                out.push(Cell { id: cell_id(algo, repr, grid, train_obstacles, object, seed), algo, repr, grid, train_obstacles, object, seed, steps, evaluation });
                             }
                         }
                     }
@@ -615,6 +623,16 @@ mod tests {
             assert_eq!(s.cell_hash(c).unwrap(), more.cell_hash(&again).unwrap(), "{}", c.id);
         }
         assert_eq!(more.cells().len(), 15, "a third EPR seed adds 2 counts × 2 algorithms");
+    }
+
+    #[test]
+    fn a_grid_can_have_its_own_budget() {
+        let two_grids = SMALL.replace(r#""grids": [10]"#, r#""grids": [10, 30], "steps_by_grid": {"30": 120}"#);
+        let s = spec(&two_grids).unwrap();
+        let steps = |id: &str| s.cells().into_iter().find(|c| c.id == id).unwrap().steps;
+        assert_eq!((steps("sac-pfr10-kmixed-milk-s0"), steps("sac-pfr30-kmixed-milk-s0")), (300, 120));
+        let err = spec(&SMALL.replace(r#""grids": [10]"#, r#""grids": [10], "steps_by_grid": {"20": 120}"#)).unwrap_err().to_string();
+        assert!(err.contains("pfr.steps_by_grid names grid 20"), "{err}");
     }
 
     #[test]
