@@ -3,6 +3,8 @@ use anyhow::{Context, Result};
 use std::path::Path;
 
 pub type Rgb = [u8; 3];
+/// Distinct line colours for plots with several series, in the order they are used.
+pub const PALETTE: [Rgb; 6] = [[40, 110, 200], [210, 50, 40], [60, 160, 80], [150, 80, 190], [230, 140, 20], [90, 90, 90]];
 
 pub struct Canvas {
     pub w: usize,

@@ -1,13 +1,11 @@
 //! Success against the level of each error source (Table II in simulation), the level given as a
 //! multiple of its cited value so every source shares one axis; 95 % intervals as whiskers.
-use super::canvas::Rgb;
+use super::canvas::{PALETTE as COLOURS, Rgb};
 use super::learning_curve::Axes;
 use crate::pipeline::run_log::read_csv;
 use anyhow::{Result, bail};
 use std::collections::BTreeMap;
 use std::path::Path;
-
-const COLOURS: [Rgb; 6] = [[40, 110, 200], [210, 50, 40], [60, 160, 80], [150, 80, 190], [230, 140, 20], [90, 90, 90]];
 
 /// One row of a levels CSV: `source,level,success,ci95_lo,ci95_hi` (level 0 is no error).
 #[derive(Debug, Clone, serde::Deserialize)]

@@ -1,11 +1,9 @@
 //! ROC curves (share of succeeding throws made against share of failing throws made), one
 //! colour per cell, with the chance diagonal. A cell with no failing throw is a vertical line at 0.
-use super::canvas::Rgb;
+use super::canvas::{PALETTE as COLOURS, Rgb};
 use super::learning_curve::Axes;
 use anyhow::Result;
 use std::path::Path;
-
-const COLOURS: [Rgb; 6] = [[40, 110, 200], [210, 50, 40], [60, 160, 80], [150, 80, 190], [230, 140, 20], [90, 90, 90]];
 
 pub fn plot_roc(curves: &[(String, Vec<(f64, f64)>)], title: &str, path: &Path) -> Result<()> {
     let mut axes = Axes::with_x_label(1.0, title, "share of failing throws made");
