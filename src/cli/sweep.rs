@@ -200,9 +200,10 @@ pub fn run(_cfg: Config, what: What) -> Result<()> {
                     CellStatus::Done => "done".to_string(),
                     CellStatus::Stale { .. } => "STALE (its folder was made with other settings; refused)".to_string(),
                 };
-                say!("  {:<34} {:>7} steps, {:>2} eval cells  {:<40} ~{:.0} min", c.cell.id, c.cell.steps, c.cell.evaluation.len(), status, c.estimated_s / 60.0)?;
+                let rate = c.rate.map_or(String::new(), |r| format!(" ({:.1} steps/s, {})", r.steps_per_s, r.source));
+                say!("  {:<34} {:>7} steps, {:>2} eval cells  {:<40} ~{:.0} min{rate}", c.cell.id, c.cell.steps, c.cell.evaluation.len(), status, c.estimated_s / 60.0)?;
             }
-            say!("remaining: ~{:.1} h at {:.0} EPR / {:.0} PFR steps/s (one worker) and {:.0} evaluation throws/s", p.remaining_s / 3600.0, p.rates.epr_steps_per_s, p.rates.pfr_steps_per_s, p.rates.eval_throws_per_s)
+            say!("remaining: ~{:.1} h (steps/s with one worker; assumed where nothing comparable ran: {:.0} EPR, {:.0} PFR; evaluation {:.0} throws/s)", p.remaining_s / 3600.0, p.rates.epr_steps_per_s, p.rates.pfr_steps_per_s, p.rates.eval_throws_per_s)
         }
     }
 }

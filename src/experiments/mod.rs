@@ -13,6 +13,7 @@ pub mod scene_capacity;
 pub mod slurm;
 pub mod stats;
 pub mod sweep;
+pub mod sweep_rates;
 pub mod table1;
 pub mod bench_floor;
 pub mod bench_learner;

@@ -5,6 +5,8 @@
 //! adds cells and renumbers none), a resolved config and a hash of everything that decides the
 //! cell's result, so a cell folder whose hash no longer matches is stale rather than reused.
 //! `safethrow sweep plan` shows the cells, their status and an estimated wall time.
+pub use super::sweep_rates::{Rate, Rates};
+use super::sweep_rates::KindRates;
 use crate::config::Config;
 use crate::learning::hyper::Algo;
 use crate::pipeline::settings::{Obstacles, Repr};
@@ -285,29 +287,14 @@ pub fn cell_status(spec: &SweepSpec, cell: &Cell, dir: &Path) -> Result<CellStat
     Ok(CellStatus::Pending)
 }
 
-/// Measured or assumed speeds for the plan's wall-time estimate (environment steps per second
-/// with one worker; evaluation throws per second on both cores).
-#[derive(Debug, Clone, Copy, Serialize)]
-pub struct Rates {
-    pub epr_steps_per_s: f64,
-    pub pfr_steps_per_s: f64,
-    pub eval_throws_per_s: f64,
-}
-
-impl Default for Rates {
-    /// Measured on the 2-core machine: EPR runs 101–112 steps/s (results/runs/*_epr_*), the
-    /// SAC-PFR15 run 10 steps/s, evaluation ~260 throws/s on two workers (`bench env`).
-    fn default() -> Self {
-        Self { epr_steps_per_s: 105.0, pfr_steps_per_s: 10.0, eval_throws_per_s: 260.0 }
-    }
-}
-
 #[derive(Debug, Clone, Serialize)]
 pub struct PlannedCell {
     pub cell: Cell,
     pub folder: PathBuf,
     pub status: CellStatus,
     pub estimated_s: f64,
+    /// The training rate behind `estimated_s` (None for a done cell).
+    pub rate: Option<Rate>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -322,41 +309,25 @@ pub struct Plan {
     pub remaining_s: f64,
 }
 
-/// Mean steps/s of the started cells' progress logs, per (representation, grid).
-fn measured_rates(cells: &[Cell], out: &Path) -> BTreeMap<(bool, Option<usize>), f64> {
-    let mut sums: BTreeMap<(bool, Option<usize>), (f64, usize)> = BTreeMap::new();
-    for c in cells {
-        let path = out.join(&c.id).join(crate::pipeline::run_log::PROGRESS);
-        let Ok(rows) = crate::pipeline::run_log::read_csv::<crate::pipeline::run_log::ProgressRow>(&path) else { continue };
-        for r in rows.iter().filter(|r| r.step > 1000 && r.throws_per_s.is_finite()) {
-            let e = sums.entry((c.repr == Repr::Pfr, c.grid)).or_default();
-            e.0 += r.throws_per_s;
-            e.1 += 1;
-        }
-    }
-    sums.into_iter().map(|(k, (sum, n))| (k, sum / n as f64)).collect()
-}
-
-/// The plan; a cell's training time uses the measured rate of its representation and grid when
-/// some cell of that kind has run (progress.csv after step 1000), else `rates`.
+/// The plan; a cell's training time uses the rate of its kind (`sweep_rates`: measured where a
+/// cell of that kind has run, else scaled from a measured PFR kind, else `rates`).
 pub fn plan(spec: &SweepSpec, rates: Rates) -> Result<Plan> {
     let out = Config::locate(&spec.out);
     let all = spec.cells();
-    let measured = measured_rates(&all, &out);
+    let mut kind_rates = KindRates::measure(&all, &out, rates);
     let mut cells = Vec::new();
     for cell in all {
         let folder = out.join(&cell.id);
         let status = cell_status(spec, &cell, &folder)?;
-        let assumed = if cell.repr == Repr::Pfr { rates.pfr_steps_per_s } else { rates.epr_steps_per_s };
-        let rate = measured.get(&(cell.repr == Repr::Pfr, cell.grid)).copied().unwrap_or(assumed);
+        let rate = if status == CellStatus::Done { None } else { Some(kind_rates.rate(spec, &cell)?) };
         let done_steps = match status {
             CellStatus::Training { step } => step,
             CellStatus::Done => cell.steps,
             _ => 0,
         };
         let eval_s = if status == CellStatus::Done { 0.0 } else { (cell.evaluation.len() * spec.evaluation.episodes) as f64 / rates.eval_throws_per_s };
-        let estimated_s = cell.steps.saturating_sub(done_steps) as f64 / rate + eval_s;
-        cells.push(PlannedCell { cell, folder, status, estimated_s });
+        let estimated_s = rate.map_or(0.0, |r| cell.steps.saturating_sub(done_steps) as f64 / r.steps_per_s) + eval_s;
+        cells.push(PlannedCell { cell, folder, status, estimated_s, rate });
     }
     let remaining_s = cells.iter().filter(|c| !matches!(c.status, CellStatus::Stale { .. })).map(|c| c.estimated_s).sum();
     Ok(Plan { name: spec.name.clone(), out, validation_seed: spec.validation_seed, test_seed: spec.test_seed, cells, rates, remaining_s })
