@@ -25,7 +25,10 @@ def outcome_info(raw: dict) -> dict:
 class ThrowEnv(gym.Env):
     """Arguments: ``object`` (milk, banana, coke_can, sneaker), ``obstacles`` (0–5, or "mixed":
     0–5 drawn per scene), ``repr`` ("epr" or "pfr"), ``grid`` (the PFR grid side M; default: the
-    config's, 15), ``config`` (a safethrow JSON config file; default: the built-in defaults).
+    config's, 15), ``config`` (a safethrow JSON config file; default: the built-in defaults),
+    ``randomize_object`` (draw the object's mass, size, centre of mass and friction anew each reset
+    from the config's ``object_randomization`` ranges, as ``safethrow train`` does with them; the
+    draw follows the scene seed; default off, as for evaluation).
 
     Observations: EPR a float32 vector of 13 + 6K values; PFR a dict with ``grid`` (1, M, M) and
     ``proprio`` (the kernel block and the object position, 7 values). ``info`` after the step:
@@ -35,11 +38,11 @@ class ThrowEnv(gym.Env):
 
     metadata = {"render_modes": []}
 
-    def __init__(self, object: str = "milk", obstacles=3, repr: str = "epr", grid: int | None = None, config: str | os.PathLike | None = None):
+    def __init__(self, object: str = "milk", obstacles=3, repr: str = "epr", grid: int | None = None, config: str | os.PathLike | None = None, randomize_object: bool = False):
         super().__init__()
         self.repr = spaces.check_repr(repr)
         cfg = None if config is None else os.fspath(config)
-        self._native = _native.Env(object, spaces.obstacles_arg(obstacles), repr, grid, cfg)
+        self._native = _native.Env(object, spaces.obstacles_arg(obstacles), repr, grid, cfg, bool(randomize_object))
         self.grid = self._native.grid
         self.observation_space = spaces.observation_space(repr, self._native.obs_dim, self.grid)
         self.action_space = spaces.action_space()

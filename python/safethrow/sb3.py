@@ -24,8 +24,8 @@ class ThrowVecEnv(VecEnv):
 
     render_mode = None
 
-    def __init__(self, num_envs: int, object: str = "milk", obstacles=3, repr: str = "epr", grid: int | None = None, config=None, threads: int | None = None):
-        self._b = Batched(num_envs, object, obstacles, repr, grid, config, threads)
+    def __init__(self, num_envs: int, object: str = "milk", obstacles=3, repr: str = "epr", grid: int | None = None, config=None, threads: int | None = None, randomize_object: bool = False):
+        self._b = Batched(num_envs, object, obstacles, repr, grid, config, threads, randomize_object)
         super().__init__(num_envs, self._b.single_observation_space, self._b.single_action_space)
         self._actions = None
 

@@ -36,10 +36,10 @@ class Batched:
     """The Rust batch and its per-environment scene-seed streams (shared by the Gymnasium and
     the SB3 vector environments)."""
 
-    def __init__(self, num_envs: int, object: str, obstacles, repr: str, grid: int | None, config, threads: int | None):
+    def __init__(self, num_envs: int, object: str, obstacles, repr: str, grid: int | None, config, threads: int | None, randomize_object: bool = False):
         self.repr = spaces.check_repr(repr)
         cfg = None if config is None else os.fspath(config)
-        self.native = _native.Batch(num_envs, threads or default_threads(num_envs), object, spaces.obstacles_arg(obstacles), repr, grid, cfg)
+        self.native = _native.Batch(num_envs, threads or default_threads(num_envs), object, spaces.obstacles_arg(obstacles), repr, grid, cfg, bool(randomize_object))
         self.n = num_envs
         self.grid = self.native.grid
         self.single_observation_space = spaces.observation_space(repr, self.native.obs_dim, self.grid)
@@ -103,9 +103,9 @@ class ThrowVectorEnv(VectorEnv):
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
 
-    def __init__(self, num_envs: int, object: str = "milk", obstacles=3, repr: str = "epr", grid: int | None = None, config=None, threads: int | None = None):
+    def __init__(self, num_envs: int, object: str = "milk", obstacles=3, repr: str = "epr", grid: int | None = None, config=None, threads: int | None = None, randomize_object: bool = False):
         super().__init__()
-        self._b = Batched(num_envs, object, obstacles, repr, grid, config, threads)
+        self._b = Batched(num_envs, object, obstacles, repr, grid, config, threads, randomize_object)
         self.num_envs = num_envs
         self.repr = self._b.repr
         self.single_observation_space = self._b.single_observation_space

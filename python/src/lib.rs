@@ -32,8 +32,13 @@ struct Setup {
     obstacles: Obstacles,
 }
 
-fn setup(object: &str, obstacles: &str, repr: &str, grid: Option<usize>, config: Option<PathBuf>) -> anyhow::Result<Setup> {
+fn setup(object: &str, obstacles: &str, repr: &str, grid: Option<usize>, config: Option<PathBuf>, randomize_object: bool) -> anyhow::Result<Setup> {
     let cfg = Config::load(config.as_deref())?.with_grid(grid)?;
+    // Randomization draws from the config's ranges; without them the flag would silently do nothing.
+    anyhow::ensure!(
+        !randomize_object || cfg.object_randomization.is_some(),
+        "randomize_object needs object_randomization ranges in the config (e.g. configs/object_randomization.json)"
+    );
     let repr = match repr {
         "epr" => Repr::Epr,
         "pfr" => Repr::Pfr,
@@ -82,11 +87,12 @@ struct Env {
 #[pymethods]
 impl Env {
     #[new]
-    #[pyo3(signature = (object = "milk", obstacles = "3", repr = "epr", grid = None, config = None))]
-    fn new(py: Python<'_>, object: &str, obstacles: &str, repr: &str, grid: Option<usize>, config: Option<PathBuf>) -> PyResult<Self> {
+    #[pyo3(signature = (object = "milk", obstacles = "3", repr = "epr", grid = None, config = None, randomize_object = false))]
+    fn new(py: Python<'_>, object: &str, obstacles: &str, repr: &str, grid: Option<usize>, config: Option<PathBuf>, randomize_object: bool) -> PyResult<Self> {
         log::install();
-        let s = call(py, || setup(object, obstacles, repr, grid, config))?;
-        let task = call(py, || ThrowTask::new(&s.cfg, s.repr, s.object, s.obstacles))?;
+        let s = call(py, || setup(object, obstacles, repr, grid, config, randomize_object))?;
+        let mut task = call(py, || ThrowTask::new(&s.cfg, s.repr, s.object, s.obstacles))?;
+        task.randomize_object(randomize_object);
         let grid = (s.repr == Repr::Pfr).then_some(s.cfg.pfr.grid);
         Ok(Self { task, row: Vec::new(), grid, seed: None })
     }
@@ -219,7 +225,7 @@ fn rows3(outcomes: &[ThrowOutcome], f: impl Fn(&ThrowOutcome) -> [f64; 3]) -> Ar
 #[pymethods]
 impl Batch {
     #[new]
-    #[pyo3(signature = (num_envs, threads, object = "milk", obstacles = "3", repr = "epr", grid = None, config = None))]
+    #[pyo3(signature = (num_envs, threads, object = "milk", obstacles = "3", repr = "epr", grid = None, config = None, randomize_object = false))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -230,10 +236,12 @@ impl Batch {
         repr: &str,
         grid: Option<usize>,
         config: Option<PathBuf>,
+        randomize_object: bool,
     ) -> PyResult<Self> {
         log::install();
-        let s = call(py, || setup(object, obstacles, repr, grid, config))?;
-        let inner = call(py, || BatchEnv::new(&s.cfg, s.repr, s.object, s.obstacles, num_envs, threads))?;
+        let s = call(py, || setup(object, obstacles, repr, grid, config, randomize_object))?;
+        let mut inner = call(py, || BatchEnv::new(&s.cfg, s.repr, s.object, s.obstacles, num_envs, threads))?;
+        inner.randomize_object(randomize_object);
         Ok(Self { inner, grid: (s.repr == Repr::Pfr).then_some(s.cfg.pfr.grid) })
     }
 

@@ -9,6 +9,8 @@ import pytest
 import safethrow
 from safethrow import MujocoError, MujocoWarning, SafethrowError, _native
 
+from conftest import REPO
+
 # Gymnasium's checker warns about unbounded Box spaces; ours are unbounded on purpose (no honest
 # finite bound holds for every config), so those two messages are expected.
 UNBOUNDED = ("minimum value is -infinity", "maximum value is infinity")
@@ -158,3 +160,25 @@ def test_mujoco_error_and_warning_from_inside_mujoco():
         _native._raise_mujoco_error("deliberate")
     with pytest.warns(MujocoWarning, match="a warning"):
         _native._raise_mujoco_warning("a warning")
+
+
+def test_object_randomization_changes_the_object_per_scene_seed():
+    cfg = REPO / "configs" / "object_randomization.json"
+    plain = safethrow.ThrowEnv(obstacles=0)
+    drawn = safethrow.ThrowEnv(obstacles=0, config=cfg, randomize_object=True)
+    again = safethrow.ThrowEnv(obstacles=0, config=cfg, randomize_object=True)
+    off = safethrow.ThrowEnv(obstacles=0, config=cfg)  # ranges given, flag off: the nominal object
+    action = np.zeros(4, np.float32)
+    moved = 0
+    for seed in range(4):
+        infos = []
+        for env in (plain, drawn, again, off):
+            env.reset(seed=seed)
+            infos.append(env.step(action)[4])
+        p, d, a, o = infos
+        np.testing.assert_array_equal(d["final_pos"], a["final_pos"])  # the draw follows the seed
+        np.testing.assert_array_equal(p["final_pos"], o["final_pos"])
+        moved += not np.array_equal(p["landing"], d["landing"])
+    assert moved == 4, moved
+    with pytest.raises(SafethrowError, match="randomize_object needs object_randomization ranges in the config"):
+        safethrow.ThrowEnv(randomize_object=True)

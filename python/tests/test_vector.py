@@ -7,6 +7,10 @@ import safethrow
 from safethrow import SafethrowError
 from safethrow.vector import ThrowVectorEnv
 
+from conftest import REPO
+
+RANDOMIZED = dict(config=REPO / "configs" / "object_randomization.json", randomize_object=True)
+
 
 def assert_same(a, b, path="infos"):
     """Equal structures: dicts key by key, arrays element by element (object arrays by item)."""
@@ -25,7 +29,7 @@ def assert_same(a, b, path="infos"):
         assert a == b, (path, a, b)
 
 
-@pytest.mark.parametrize("kwargs", [dict(repr="epr", obstacles=3), dict(repr="pfr", obstacles="mixed", grid=10)])
+@pytest.mark.parametrize("kwargs", [dict(repr="epr", obstacles=3), dict(repr="pfr", obstacles="mixed", grid=10), dict(repr="epr", obstacles=3, **RANDOMIZED)])
 def test_vector_env_equals_sync_vector_of_single_envs(kwargs):
     n = 4
     ours = ThrowVectorEnv(n, threads=2, **kwargs)

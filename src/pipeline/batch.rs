@@ -61,6 +61,11 @@ impl BatchEnv {
         self.tasks.iter().map(ThrowTask::episode_obstacles).collect()
     }
 
+    /// Draws each environment's object anew every reset (`object_randomization`), as training does.
+    pub fn randomize_object(&mut self, on: bool) {
+        self.tasks.iter_mut().for_each(|t| t.randomize_object(on));
+    }
+
     pub fn task(&self, i: usize) -> &ThrowTask {
         &self.tasks[i]
     }
