@@ -28,6 +28,23 @@ pub enum What {
         #[arg(long)]
         out: PathBuf,
     },
+    /// The PFR grid ablation (grid.md, grid.csv, success_vs_grid.png, validation_curves.png) from
+    /// `sweep collect`'s CSV of a sweep over grids, with the paper's numbers beside.
+    Grid {
+        /// The CSV `safethrow sweep collect` wrote.
+        #[arg(long)]
+        csv: PathBuf,
+        #[arg(long, default_value = "configs/paper/grid_ablation.csv")]
+        paper: PathBuf,
+        /// The sweep file: its cells' validation curves (eval.csv) go on one plot.
+        #[arg(long)]
+        sweep: PathBuf,
+        /// The obstacle count success_vs_grid.png is drawn at (the paper's: 3).
+        #[arg(long, default_value_t = 3)]
+        obstacles: usize,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Success against each error source's level (a CSV of source,level,success,ci95_lo,ci95_hi
     /// with levels as multiples of the cited value; scripts/table2_sim.sh writes one) as a PNG.
     Levels {
@@ -63,6 +80,23 @@ fn seed_curves(sweep: &std::path::Path, out: &std::path::Path) -> Result<usize> 
     Ok(groups.len())
 }
 
+/// Each started cell's validation success against steps, named by its cell id.
+fn validation_curves(sweep: &std::path::Path) -> Result<Vec<(String, Vec<(f64, f64)>)>> {
+    use crate::pipeline::run_log::{EVAL, EvalRow, read_csv};
+    let spec = crate::experiments::sweep::SweepSpec::load(&Config::locate(sweep))?;
+    let folder = Config::locate(&spec.out);
+    let mut curves = Vec::new();
+    for cell in spec.cells() {
+        if let Ok(rows) = read_csv::<EvalRow>(&folder.join(&cell.id).join(EVAL))
+            && !rows.is_empty()
+        {
+            curves.push((cell.id.clone(), rows.iter().map(|r| (r.step as f64, r.success_rate)).collect()));
+        }
+    }
+    anyhow::ensure!(!curves.is_empty(), "no cell of {} has a validation curve yet", sweep.display());
+    Ok(curves)
+}
+
 pub fn run(_cfg: Config, what: What) -> Result<()> {
     match what {
         What::Table1 { csv, paper, baseline, oracle, sweep, out } => {
@@ -91,6 +125,23 @@ pub fn run(_cfg: Config, what: What) -> Result<()> {
                 say!("learning curves of {n} configurations in {}", out.join("curves").display())?;
             }
             Ok(())
+        }
+        What::Grid { csv, paper, sweep, obstacles, out } => {
+            use crate::experiments::grid_ablation as ga;
+            let a = ga::build(&ga::read_collected(&csv)?, &ga::read_paper(&Config::locate(&paper))?)?;
+            if !a.counts().contains(&obstacles) {
+                anyhow::bail!("--obstacles {obstacles}: the CSV has counts {:?}", a.counts());
+            }
+            std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+            let md = ga::markdown(&a);
+            crate::pipeline::atomic_file::replace_atomically(&out.join("grid.md"), |tmp| Ok(std::fs::write(tmp, &md)?))?;
+            ga::write_csv(&a, &out.join("grid.csv"))?;
+            let title = format!("{}-PFR test success against grid side, {obstacles} obstacles", a.algorithm.to_uppercase());
+            crate::report::level_plot::plot_series(&ga::success_series(&a, obstacles), &title, "grid side M", &out.join("success_vs_grid.png"))?;
+            let curves = validation_curves(&sweep)?;
+            let title = format!("{}-PFR validation success per grid", a.algorithm.to_uppercase());
+            crate::report::learning_curve::plot_validation_curves(&curves, &title, &out.join("validation_curves.png"))?;
+            say!("grid ablation: grids {:?}, {} points; grid.md, grid.csv, success_vs_grid.png and validation_curves.png in {}", a.grids(), a.points.len(), out.display())
         }
         What::Levels { csv, out, title } => {
             let series = crate::report::level_plot::read_levels(&csv)?;

@@ -6,6 +6,7 @@ pub mod bench;
 pub mod drop;
 pub mod failures;
 pub mod fidelity;
+pub mod grid_ablation;
 pub mod handover;
 pub mod oracle;
 pub mod parallel;

@@ -74,6 +74,16 @@ impl Axes {
         }
     }
 
+    /// Named polylines in the palette's colours, with their legend.
+    pub fn named_curves(&mut self, curves: &[(String, Vec<(f64, f64)>)]) {
+        use super::canvas::PALETTE;
+        for (i, (_, pts)) in curves.iter().enumerate() {
+            self.curve(pts, 2, PALETTE[i % PALETTE.len()]);
+        }
+        let legend: Vec<(&str, Rgb)> = curves.iter().enumerate().map(|(i, (name, _))| (name.as_str(), PALETTE[i % PALETTE.len()])).collect();
+        self.legend(&legend);
+    }
+
     /// Colour swatches with their names along the top.
     pub fn legend(&mut self, items: &[(&str, Rgb)]) {
         let mut lx = LEFT as i64;
@@ -136,6 +146,14 @@ pub fn plot_seed_band(seeds: &[Vec<EvalRow>], title: &str, path: &Path) -> Resul
     a.curve(&band.iter().map(|b| (b.0, b.1)).collect::<Vec<_>>(), 3, EVAL);
     a.legend(&[(&format!("mean of {} seeds", seeds.len()), EVAL), ("lowest to highest seed", BAND)]);
     a.canvas.save_png(path)
+}
+
+/// Validation success against environment steps, one named curve per run.
+pub fn plot_validation_curves(curves: &[(String, Vec<(f64, f64)>)], title: &str, path: &Path) -> Result<()> {
+    let max_step = curves.iter().flat_map(|(_, pts)| pts.iter().map(|p| p.0)).fold(1.0, f64::max);
+    let mut axes = Axes::new(max_step, title);
+    axes.named_curves(curves);
+    axes.canvas.save_png(path)
 }
 
 /// 1, 2 or 5 times a power of ten, at least `raw`.

@@ -37,8 +37,13 @@ pub fn read_levels(path: &Path) -> Result<BTreeMap<String, Vec<LevelRow>>> {
 }
 
 pub fn plot_levels(series: &BTreeMap<String, Vec<LevelRow>>, title: &str, path: &Path) -> Result<()> {
+    plot_series(series, title, "level / cited level", path)
+}
+
+/// Success with its interval against any x (`level`): one line per series.
+pub fn plot_series(series: &BTreeMap<String, Vec<LevelRow>>, title: &str, x_label: &str, path: &Path) -> Result<()> {
     let max_level = series.values().flatten().map(|r| r.level).fold(0.0, f64::max);
-    let mut axes = Axes::with_x_label(max_level.max(2.0), title, "level / cited level");
+    let mut axes = Axes::with_x_label(max_level.max(2.0), title, x_label);
     for (i, rows) in series.values().enumerate() {
         let colour = COLOURS[i % COLOURS.len()];
         let pts: Vec<(f64, f64)> = rows.iter().map(|r| (r.level, r.success)).collect();

@@ -1,0 +1,274 @@
+//! `safethrow report grid`: the PFR grid ablation from a sweep's collected CSV. Per grid: the
+//! training budget and wall time, the steps to first reach 90 % of the final validation
+//! success, and test success per object and obstacle count (mean over seeds, 95 % interval of a
+//! single seed), beside the paper's numbers (milk, three obstacles; its convergence steps).
+use super::table1::OBJECTS;
+use anyhow::{Context, Result, bail};
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, BTreeSet};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// The columns of a `sweep collect` row this report reads.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct CollectedRow {
+    pub algorithm: String,
+    pub representation: String,
+    pub grid: Option<usize>,
+    pub object: String,
+    pub obstacles: usize,
+    pub seed: u64,
+    pub steps: u64,
+    pub success_rate: f64,
+    pub ci95_lo: f64,
+    pub ci95_hi: f64,
+    pub train_wall_s: f64,
+    pub steps_to_90pct_of_final: Option<u64>,
+}
+
+/// The paper's ablation numbers (`configs/paper/grid_ablation.csv`).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct PaperRow {
+    pub grid: usize,
+    pub object: String,
+    pub obstacles: usize,
+    pub success: Option<f64>,
+    pub converged_steps: Option<u64>,
+}
+
+/// One (grid, object, obstacle count) of the ablation.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Point {
+    pub grid: usize,
+    pub object: String,
+    pub obstacles: usize,
+    pub seeds: usize,
+    pub steps: u64,
+    pub success: f64,
+    /// The interval of the first seed's 500 throws (one seed per grid in the committed sweep).
+    pub ci95_lo: f64,
+    pub ci95_hi: f64,
+    pub paper: Option<f64>,
+}
+
+/// One grid's training: budget, wall time and learning speed (mean over seeds).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Training {
+    pub grid: usize,
+    pub seeds: usize,
+    pub steps: u64,
+    pub train_wall_s: f64,
+    pub steps_to_90pct_of_final: Option<f64>,
+    pub paper_converged_steps: Option<u64>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct GridAblation {
+    pub algorithm: String,
+    pub points: Vec<Point>,
+    pub training: Vec<Training>,
+}
+
+fn read<T: for<'de> Deserialize<'de>>(path: &Path, what: &str) -> Result<Vec<T>> {
+    let mut r = csv::ReaderBuilder::new().comment(Some(b'#')).from_path(path).with_context(|| format!("cannot read {}", path.display()))?;
+    r.deserialize::<T>().map(|row| row.map_err(|e| anyhow::anyhow!("{} is not {what}: {e}", path.display()))).collect()
+}
+
+pub fn read_collected(path: &Path) -> Result<Vec<CollectedRow>> {
+    read(path, "a `sweep collect` CSV")
+}
+
+pub fn read_paper(path: &Path) -> Result<Vec<PaperRow>> {
+    read(path, "a grid-ablation table (grid,object,obstacles,success,converged_steps)")
+}
+
+/// The ablation of the PFR rows of one algorithm (the only one in the CSV).
+pub fn build(rows: &[CollectedRow], paper: &[PaperRow]) -> Result<GridAblation> {
+    let pfr: Vec<&CollectedRow> = rows.iter().filter(|r| r.representation == "pfr").collect();
+    let algorithms: BTreeSet<&str> = pfr.iter().map(|r| r.algorithm.as_str()).collect();
+    let algorithm = match algorithms.into_iter().collect::<Vec<_>>()[..] {
+        [a] => a.to_string(),
+        [] => bail!("the CSV has no PFR rows: collect a sweep with PFR grids"),
+        ref many => bail!("the CSV mixes algorithms {many:?}: an ablation compares grids of one algorithm"),
+    };
+    let mut groups: BTreeMap<(usize, String, usize), Vec<&CollectedRow>> = BTreeMap::new();
+    for r in &pfr {
+        let grid = r.grid.with_context(|| format!("a PFR row for {} has no grid", r.object))?;
+        groups.entry((grid, r.object.clone(), r.obstacles)).or_default().push(r);
+    }
+    let paper_success = |g: usize, o: &str, k: usize| paper.iter().find(|p| p.grid == g && p.object == o && p.obstacles == k).and_then(|p| p.success);
+    let points = groups
+        .iter()
+        .map(|((grid, object, obstacles), rs)| Point {
+            grid: *grid,
+            object: object.clone(),
+            obstacles: *obstacles,
+            seeds: rs.len(),
+            steps: rs[0].steps,
+            success: rs.iter().map(|r| r.success_rate).sum::<f64>() / rs.len() as f64,
+            ci95_lo: rs[0].ci95_lo,
+            ci95_hi: rs[0].ci95_hi,
+            paper: paper_success(*grid, object, *obstacles),
+        })
+        .collect();
+    // A cell's training figures repeat on each of its rows: take them once per (grid, seed).
+    let mut cells: BTreeMap<usize, BTreeMap<u64, &CollectedRow>> = BTreeMap::new();
+    for r in &pfr {
+        cells.entry(r.grid.unwrap_or(0)).or_default().entry(r.seed).or_insert(r);
+    }
+    let training = cells
+        .into_iter()
+        .map(|(grid, seeds)| {
+            let n = seeds.len() as f64;
+            let reached: Vec<f64> = seeds.values().filter_map(|r| r.steps_to_90pct_of_final.map(|s| s as f64)).collect();
+            Training {
+                grid,
+                seeds: seeds.len(),
+                steps: seeds.values().map(|r| r.steps).max().unwrap_or(0),
+                train_wall_s: seeds.values().map(|r| r.train_wall_s).sum::<f64>() / n,
+                steps_to_90pct_of_final: (reached.len() == seeds.len()).then(|| reached.iter().sum::<f64>() / n),
+                paper_converged_steps: paper.iter().find(|p| p.grid == grid).and_then(|p| p.converged_steps),
+            }
+        })
+        .collect();
+    Ok(GridAblation { algorithm, points, training })
+}
+
+impl GridAblation {
+    pub fn grids(&self) -> Vec<usize> {
+        self.training.iter().map(|t| t.grid).collect()
+    }
+
+    pub fn point(&self, grid: usize, object: &str, obstacles: usize) -> Option<&Point> {
+        self.points.iter().find(|p| p.grid == grid && p.object == object && p.obstacles == obstacles)
+    }
+
+    pub fn counts(&self) -> Vec<usize> {
+        self.points.iter().map(|p| p.obstacles).collect::<BTreeSet<_>>().into_iter().collect()
+    }
+
+    pub fn objects(&self) -> Vec<&str> {
+        let present: BTreeSet<&str> = self.points.iter().map(|p| p.object.as_str()).collect();
+        OBJECTS.iter().copied().filter(|o| present.contains(o)).collect()
+    }
+}
+
+pub fn markdown(a: &GridAblation) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# Grid ablation: {}-PFR, trained on milk with mixed obstacle counts\n", a.algorithm.to_uppercase());
+    let _ = writeln!(s, "Training per grid (steps to 90 %: the first validation evaluation at or above 90 % of the last one):\n");
+    let _ = writeln!(s, "| grid | seeds | steps | wall (min) | steps to 90 % of final | paper: converged after |");
+    let _ = writeln!(s, "| --- | --- | --- | --- | --- | --- |");
+    for t in &a.training {
+        let reached = t.steps_to_90pct_of_final.map_or("—".to_string(), |v| format!("{v:.0}"));
+        let paper = t.paper_converged_steps.map_or("—".to_string(), |v| format!("~{}k", v / 1000));
+        let _ = writeln!(s, "| {0}×{0} | {1} | {2} | {3:.0} | {reached} | {paper} |", t.grid, t.seeds, t.steps, t.train_wall_s / 60.0);
+    }
+    let objects = a.objects();
+    let _ = writeln!(s, "\nTest success (500 held-out scenes a cell; [95 % interval]; the paper's number after the bar):\n");
+    let _ = writeln!(s, "| grid | obstacles | {} |", objects.join(" | "));
+    let _ = writeln!(s, "| --- | --- |{}", " --- |".repeat(objects.len()));
+    for g in a.grids() {
+        for k in a.counts() {
+            let cells: Vec<String> = objects
+                .iter()
+                .map(|o| match a.point(g, o, k) {
+                    None => "—".into(),
+                    Some(p) => {
+                        let paper = p.paper.map_or(String::new(), |v| format!(" ∣ {v:.2}"));
+                        format!("{:.3} [{:.2}, {:.2}]{paper}", p.success, p.ci95_lo, p.ci95_hi)
+                    }
+                })
+                .collect();
+            let _ = writeln!(s, "| {g}×{g} | {k} | {} |", cells.join(" | "));
+        }
+    }
+    s
+}
+
+pub fn write_csv(a: &GridAblation, path: &Path) -> Result<()> {
+    crate::pipeline::atomic_file::replace_atomically(path, |tmp| {
+        let mut w = csv::Writer::from_path(tmp)?;
+        for p in &a.points {
+            w.serialize(p)?;
+        }
+        w.flush()?;
+        Ok(())
+    })
+}
+
+/// Success against grid side for each object at `obstacles`, and the paper's points, as the
+/// rows a level plot draws (x = grid side).
+pub fn success_series(a: &GridAblation, obstacles: usize) -> BTreeMap<String, Vec<crate::report::level_plot::LevelRow>> {
+    use crate::report::level_plot::LevelRow;
+    let mut series: BTreeMap<String, Vec<LevelRow>> = BTreeMap::new();
+    for p in a.points.iter().filter(|p| p.obstacles == obstacles) {
+        let row = LevelRow { source: p.object.clone(), level: p.grid as f64, success: p.success, ci95_lo: p.ci95_lo, ci95_hi: p.ci95_hi };
+        series.entry(format!("{} K{obstacles}", p.object)).or_default().push(row);
+        if let Some(v) = p.paper {
+            series.entry(format!("paper {} K{obstacles}", p.object)).or_default().push(LevelRow { source: "paper".into(), level: p.grid as f64, success: v, ci95_lo: v, ci95_hi: v });
+        }
+    }
+    series
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(grid: usize, object: &str, obstacles: usize, seed: u64, success: f64, reached: Option<u64>) -> CollectedRow {
+        CollectedRow {
+            algorithm: "sac".into(),
+            representation: "pfr".into(),
+            grid: Some(grid),
+            object: object.into(),
+            obstacles,
+            seed,
+            steps: 60000,
+            success_rate: success,
+            ci95_lo: success - 0.01,
+            ci95_hi: success + 0.01,
+            train_wall_s: 600.0 * (seed + 1) as f64,
+            steps_to_90pct_of_final: reached,
+        }
+    }
+
+    #[test]
+    fn grids_average_their_seeds_and_carry_the_papers_numbers() {
+        let rows = vec![
+            row(10, "milk", 0, 0, 1.0, Some(10000)),
+            row(10, "milk", 3, 0, 0.90, Some(10000)),
+            row(10, "milk", 3, 1, 0.94, Some(20000)),
+            row(10, "sneaker", 3, 0, 0.80, Some(10000)),
+            row(10, "sneaker", 3, 1, 0.84, Some(20000)),
+            row(20, "milk", 3, 0, 0.97, None),
+        ];
+        let paper = vec![PaperRow { grid: 10, object: "milk".into(), obstacles: 3, success: Some(0.89), converged_steps: Some(200000) }];
+        let a = build(&rows, &paper).unwrap();
+        assert_eq!(a.grids(), [10, 20]);
+        let p = a.point(10, "milk", 3).unwrap();
+        assert!((p.success - 0.92).abs() < 1e-12 && p.seeds == 2 && p.paper == Some(0.89));
+        assert_eq!(a.point(10, "sneaker", 3).unwrap().paper, None);
+        // Training figures once per cell, not per evaluation row (seed 0 has more rows).
+        assert_eq!((a.training[0].seeds, a.training[0].train_wall_s), (2, 900.0));
+        assert_eq!(a.training[0].steps_to_90pct_of_final, Some(15000.0));
+        assert_eq!(a.training[0].paper_converged_steps, Some(200000));
+        assert_eq!(a.training[1].steps_to_90pct_of_final, None);
+        let md = markdown(&a);
+        assert!(md.contains("| 10×10 | 3 | 0.920 [0.89, 0.91] ∣ 0.89 | 0.820 [0.79, 0.81] |"), "{md}");
+        let s = success_series(&a, 3);
+        assert_eq!(s["milk K3"].iter().map(|r| r.level).collect::<Vec<_>>(), [10.0, 20.0]);
+        assert_eq!(s["paper milk K3"].len(), 1);
+    }
+
+    #[test]
+    fn mixed_algorithms_or_no_pfr_rows_are_refused() {
+        let mut rows = vec![row(10, "milk", 3, 0, 0.9, None), row(15, "milk", 3, 0, 0.9, None)];
+        rows[1].algorithm = "td3".into();
+        let e = build(&rows, &[]).unwrap_err().to_string();
+        assert!(e.contains("mixes algorithms"), "{e}");
+        rows.iter_mut().for_each(|r| r.representation = "epr".into());
+        let e = build(&rows, &[]).unwrap_err().to_string();
+        assert!(e.contains("no PFR rows"), "{e}");
+    }
+}
