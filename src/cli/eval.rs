@@ -116,6 +116,10 @@ pub fn run(_cfg: Config, args: Args) -> Result<()> {
         if !causes.is_empty() {
             say!("    failed: {}", causes.join(", "))?;
         }
+        let at_edge = crate::pipeline::evaluate::share_at_edge(&c.throws);
+        if at_edge > 0.0 {
+            say!("    action at the box edge (some |a| ≥ 0.999) in {at_edge:.3} of throws{}", if at_edge > 0.9 { ": the actor looks saturated" } else { "" })?;
+        }
         if let (Some(d), Some(v)) = (handover.as_ref().map(|h| h[i]), args.handover_threshold) {
             say!("    value < {v}: handed over {:.3}, success when thrown {:.3}, success over all scenes {:.3}, failed throws {:.3}", d.handover_rate, d.success_when_thrown, d.success_overall, d.failed_throws)?;
         }

@@ -100,6 +100,16 @@ fn run_episodes<T: Task>(
     })
 }
 
+/// An action component this close to ±1 sits where tanh's slope is below 2e-3: a deterministic
+/// actor that puts its actions there has mostly stopped learning (TD3- and DDPG-PFR, README).
+pub const AT_EDGE: f32 = 0.999;
+
+/// The share of throws with some action component at the box edge (|a| ≥ `AT_EDGE`).
+pub fn share_at_edge(episodes: &[Episode]) -> f64 {
+    let n = episodes.iter().filter(|e| e.action.iter().any(|a| a.abs() >= AT_EDGE)).count();
+    n as f64 / episodes.len().max(1) as f64
+}
+
 pub fn summarize(episodes: &[Episode]) -> EvalSummary {
     let n = episodes.len();
     let results = episodes.iter().map(|e| e.result);
@@ -112,5 +122,18 @@ pub fn summarize(episodes: &[Episode]) -> EvalSummary {
         mean_reward: results.clone().map(|r| if r.valid { r.reward } else { 0.0 }).sum::<f64>() / n.max(1) as f64,
         invalid: results.clone().filter(|r| !r.valid).count(),
         failures: Failure::ALL.iter().map(|&f| (f.name(), results.clone().filter(|r| r.failure == Some(f)).count())).collect(),
+    }
+}
+
+#[cfg(test)]
+mod edge_tests {
+    use super::*;
+
+    #[test]
+    fn a_throw_is_at_the_edge_when_any_component_is() {
+        let throw = |action: Vec<f32>| Episode { scene_seed: 0, action, result: StepResult::default(), value: None };
+        let throws = [throw(vec![0.0, 0.5, -0.99, 0.2]), throw(vec![0.0, 1.0, 0.0, 0.0]), throw(vec![-0.9995, 0.0, 0.0, 0.0]), throw(vec![0.3; 4])];
+        assert_eq!(share_at_edge(&throws), 0.5);
+        assert_eq!(share_at_edge(&[]), 0.0);
     }
 }
