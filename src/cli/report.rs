@@ -1,6 +1,7 @@
 //! `safethrow report …`: the paper's tables from a sweep's collected results.
 use super::say;
 use crate::config::Config;
+use crate::experiments::grid_ablation::CellCurve;
 use crate::experiments::table1;
 use anyhow::{Context, Result};
 use std::path::PathBuf;
@@ -28,15 +29,17 @@ pub enum What {
         #[arg(long)]
         out: PathBuf,
     },
-    /// The PFR grid ablation (grid.md, grid.csv, success_vs_grid.png, validation_curves.png) from
-    /// `sweep collect`'s CSV of a sweep over grids, with the paper's numbers beside.
+    /// The PFR grid ablation (grid.md, grid.csv, success_vs_grid.png, validation_curves.png,
+    /// training_curves.png) from `sweep collect`'s CSV of a sweep over grids, with the paper's
+    /// numbers beside.
     Grid {
         /// The CSV `safethrow sweep collect` wrote.
         #[arg(long)]
         csv: PathBuf,
         #[arg(long, default_value = "configs/paper/grid_ablation.csv")]
         paper: PathBuf,
-        /// The sweep file: its cells' validation curves (eval.csv) go on one plot.
+        /// The sweep file: its cells' validation curves (eval.csv) go on one plot, their training
+        /// throws' success (progress.csv) on another.
         #[arg(long)]
         sweep: PathBuf,
         /// The obstacle count success_vs_grid.png is drawn at (the paper's: 3).
@@ -80,21 +83,25 @@ fn seed_curves(sweep: &std::path::Path, out: &std::path::Path) -> Result<usize> 
     Ok(groups.len())
 }
 
-/// Each started cell's validation success against steps, named by its cell id.
-fn validation_curves(sweep: &std::path::Path) -> Result<Vec<(String, Vec<(f64, f64)>)>> {
-    use crate::pipeline::run_log::{EVAL, EvalRow, read_csv};
+/// Each started cell of a sweep over grids with a non-empty `file` (eval.csv: validation
+/// success; progress.csv: the training throws'), as (step, success) points of its grid and seed.
+fn grid_curves<T: for<'de> serde::Deserialize<'de>>(sweep: &std::path::Path, file: &str, point: impl Fn(&T) -> (u64, f64)) -> Result<Vec<CellCurve>> {
     let spec = crate::experiments::sweep::SweepSpec::load(&Config::locate(sweep))?;
     let folder = Config::locate(&spec.out);
     let mut curves = Vec::new();
     for cell in spec.cells() {
-        if let Ok(rows) = read_csv::<EvalRow>(&folder.join(&cell.id).join(EVAL))
-            && !rows.is_empty()
-        {
-            curves.push((cell.id.clone(), rows.iter().map(|r| (r.step as f64, r.success_rate)).collect()));
+        let (Some(grid), Ok(rows)) = (cell.grid, crate::pipeline::run_log::read_csv::<T>(&folder.join(&cell.id).join(file))) else { continue };
+        if !rows.is_empty() {
+            curves.push(CellCurve { grid, seed: cell.seed, points: rows.iter().map(&point).collect() });
         }
     }
-    anyhow::ensure!(!curves.is_empty(), "no cell of {} has a validation curve yet", sweep.display());
+    anyhow::ensure!(!curves.is_empty(), "no cell of {} with a grid has a {file} yet", sweep.display());
     Ok(curves)
+}
+
+/// Curves as a plot draws them, named "grid M s<seed>".
+fn named(curves: &[CellCurve]) -> Vec<(String, Vec<(f64, f64)>)> {
+    curves.iter().map(|c| (format!("grid {} s{}", c.grid, c.seed), c.points.iter().map(|&(x, y)| (x as f64, y)).collect())).collect()
 }
 
 pub fn run(_cfg: Config, what: What) -> Result<()> {
@@ -128,7 +135,10 @@ pub fn run(_cfg: Config, what: What) -> Result<()> {
         }
         What::Grid { csv, paper, sweep, obstacles, out } => {
             use crate::experiments::grid_ablation as ga;
-            let a = ga::build(&ga::read_collected(&csv)?, &ga::read_paper(&Config::locate(&paper))?)?;
+            let mut a = ga::build(&ga::read_collected(&csv)?, &ga::read_paper(&Config::locate(&paper))?)?;
+            use crate::pipeline::run_log::{EVAL, EvalRow, PROGRESS, ProgressRow};
+            let training = grid_curves(&sweep, PROGRESS, |r: &ProgressRow| (r.step, r.success_rate))?;
+            a.attach_training_curves(&training);
             if !a.counts().contains(&obstacles) {
                 anyhow::bail!("--obstacles {obstacles}: the CSV has counts {:?}", a.counts());
             }
@@ -138,10 +148,17 @@ pub fn run(_cfg: Config, what: What) -> Result<()> {
             ga::write_csv(&a, &out.join("grid.csv"))?;
             let title = format!("{}-PFR test success against grid side, {obstacles} obstacles", a.algorithm.to_uppercase());
             crate::report::level_plot::plot_series(&ga::success_series(&a, obstacles), &title, "grid side M", &out.join("success_vs_grid.png"))?;
-            let curves = validation_curves(&sweep)?;
+            let validation = grid_curves(&sweep, EVAL, |r: &EvalRow| (r.step, r.success_rate))?;
             let title = format!("{}-PFR validation success per grid", a.algorithm.to_uppercase());
-            crate::report::learning_curve::plot_validation_curves(&curves, &title, &out.join("validation_curves.png"))?;
-            say!("grid ablation: grids {:?}, {} points; grid.md, grid.csv, success_vs_grid.png and validation_curves.png in {}", a.grids(), a.points.len(), out.display())
+            crate::report::learning_curve::plot_validation_curves(&named(&validation), &title, &out.join("validation_curves.png"))?;
+            let title = format!("{}-PFR success of the exploring training throws per grid", a.algorithm.to_uppercase());
+            crate::report::learning_curve::plot_validation_curves(&named(&training), &title, &out.join("training_curves.png"))?;
+            say!(
+                "grid ablation: grids {:?}, {} points; grid.md, grid.csv, success_vs_grid.png, validation_curves.png and training_curves.png in {}",
+                a.grids(),
+                a.points.len(),
+                out.display()
+            )
         }
         What::Levels { csv, out, title } => {
             let series = crate::report::level_plot::read_levels(&csv)?;

@@ -1,7 +1,8 @@
 //! `safethrow report grid`: the PFR grid ablation from a sweep's collected CSV. Per grid: the
-//! training budget and wall time, the steps to first reach 90 % of the final validation
-//! success, and test success per object and obstacle count (mean over seeds, 95 % interval of a
-//! single seed), beside the paper's numbers (milk, three obstacles; its convergence steps).
+//! training budget and wall time, the steps to first reach 90 % of the final success (on the
+//! validation curve, one point per evaluation, and on the training throws' curve, one point per
+//! 1000 steps), and test success per object and obstacle count (mean over seeds, 95 % interval of
+//! a single seed), beside the paper's numbers (milk, three obstacles; its convergence steps).
 use super::table1::OBJECTS;
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
@@ -56,10 +57,38 @@ pub struct Point {
 pub struct Training {
     pub grid: usize,
     pub seeds: usize,
+    /// The finished cells' seeds.
+    pub seed_ids: Vec<u64>,
     pub steps: u64,
     pub train_wall_s: f64,
     pub steps_to_90pct_of_final: Option<f64>,
+    /// The same on the training throws' success (progress.csv), mean over seeds.
+    pub train_steps_to_90pct_of_final: Option<f64>,
     pub paper_converged_steps: Option<u64>,
+}
+
+/// One cell's success against steps: its validation evaluations, or its training throws per
+/// logging window (progress.csv).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CellCurve {
+    pub grid: usize,
+    pub seed: u64,
+    pub points: Vec<(u64, f64)>,
+}
+
+/// Windows averaged into a training curve's final level: one window of exploring throws is
+/// noisy (±0.02 at 1000 throws), the last few together are not.
+pub const FINAL_WINDOWS: usize = 5;
+
+/// The first step at which `points` reach `share` of their final level (the mean of the last
+/// `tail` points); None for a curve shorter than `tail` or one that never gets there.
+pub fn steps_to_share_of_final(points: &[(u64, f64)], share: f64, tail: usize) -> Option<u64> {
+    if tail == 0 || points.len() < tail {
+        return None;
+    }
+    let last = &points[points.len() - tail..];
+    let level = last.iter().map(|p| p.1).sum::<f64>() / tail as f64;
+    points.iter().find(|p| p.1 >= share * level).map(|p| p.0)
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -124,9 +153,11 @@ pub fn build(rows: &[CollectedRow], paper: &[PaperRow]) -> Result<GridAblation> 
             Training {
                 grid,
                 seeds: seeds.len(),
+                seed_ids: seeds.keys().copied().collect(),
                 steps: seeds.values().map(|r| r.steps).max().unwrap_or(0),
                 train_wall_s: seeds.values().map(|r| r.train_wall_s).sum::<f64>() / n,
                 steps_to_90pct_of_final: (reached.len() == seeds.len()).then(|| reached.iter().sum::<f64>() / n),
+                train_steps_to_90pct_of_final: None,
                 paper_converged_steps: paper.iter().find(|p| p.grid == grid).and_then(|p| p.converged_steps),
             }
         })
@@ -135,6 +166,20 @@ pub fn build(rows: &[CollectedRow], paper: &[PaperRow]) -> Result<GridAblation> 
 }
 
 impl GridAblation {
+    /// Fills each grid's training-curve figure from its seeds' curves: the mean over the seeds
+    /// the CSV has, and only when every one of them has a curve that reaches 90 %. Curves of
+    /// cells the CSV lacks (unfinished) are left out.
+    pub fn attach_training_curves(&mut self, curves: &[CellCurve]) {
+        for t in &mut self.training {
+            let reached: Vec<f64> = curves
+                .iter()
+                .filter(|c| c.grid == t.grid && t.seed_ids.contains(&c.seed))
+                .filter_map(|c| steps_to_share_of_final(&c.points, 0.9, FINAL_WINDOWS).map(|s| s as f64))
+                .collect();
+            t.train_steps_to_90pct_of_final = (reached.len() == t.seed_ids.len()).then(|| reached.iter().sum::<f64>() / reached.len() as f64);
+        }
+    }
+
     pub fn grids(&self) -> Vec<usize> {
         self.training.iter().map(|t| t.grid).collect()
     }
@@ -156,13 +201,18 @@ impl GridAblation {
 pub fn markdown(a: &GridAblation) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "# Grid ablation: {}-PFR, trained on milk with mixed obstacle counts\n", a.algorithm.to_uppercase());
-    let _ = writeln!(s, "Training per grid (steps to 90 %: the first validation evaluation at or above 90 % of the last one):\n");
-    let _ = writeln!(s, "| grid | seeds | steps | wall (min) | steps to 90 % of final | paper: converged after |");
-    let _ = writeln!(s, "| --- | --- | --- | --- | --- | --- |");
+    let _ = writeln!(
+        s,
+        "Training per grid (steps to 90 %: the first point at or above 90 % of the final level; validation: the last evaluation, \
+         one every evaluation interval; training throws: the mean of the last {FINAL_WINDOWS} windows of 1000 exploring throws):\n"
+    );
+    let _ = writeln!(s, "| grid | seeds | steps | wall (min) | steps to 90 %, validation | steps to 90 %, training throws | paper: converged after |");
+    let _ = writeln!(s, "| --- | --- | --- | --- | --- | --- | --- |");
+    let steps = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v:.0}"));
     for t in &a.training {
-        let reached = t.steps_to_90pct_of_final.map_or("—".to_string(), |v| format!("{v:.0}"));
         let paper = t.paper_converged_steps.map_or("—".to_string(), |v| format!("~{}k", v / 1000));
-        let _ = writeln!(s, "| {0}×{0} | {1} | {2} | {3:.0} | {reached} | {paper} |", t.grid, t.seeds, t.steps, t.train_wall_s / 60.0);
+        let (validation, training) = (steps(t.steps_to_90pct_of_final), steps(t.train_steps_to_90pct_of_final));
+        let _ = writeln!(s, "| {0}×{0} | {1} | {2} | {3:.0} | {validation} | {training} | {paper} |", t.grid, t.seeds, t.steps, t.train_wall_s / 60.0);
     }
     let objects = a.objects();
     let _ = writeln!(s, "\nTest success (500 held-out scenes a cell; [95 % interval]; the paper's number after the bar):\n");
@@ -259,6 +309,34 @@ mod tests {
         let s = success_series(&a, 3);
         assert_eq!(s["milk K3"].iter().map(|r| r.level).collect::<Vec<_>>(), [10.0, 20.0]);
         assert_eq!(s["paper milk K3"].len(), 1);
+    }
+
+    #[test]
+    fn training_curves_reach_ninety_percent_of_their_averaged_final_level() {
+        // Final level: mean of the last five windows = 0.9; 90 % of it is 0.81, first met at 3000.
+        let rising: Vec<(u64, f64)> = [0.1, 0.5, 0.85, 0.8, 0.95, 0.85, 0.9, 0.9, 0.9].iter().enumerate().map(|(i, &v)| ((i as u64 + 1) * 1000, v)).collect();
+        assert_eq!(steps_to_share_of_final(&rising, 0.9, 5), Some(3000));
+        // A last spike moves a one-window level (to 1.0: first met at 5000), not the averaged one.
+        let mut spiky = rising.clone();
+        spiky.push((10000, 1.0));
+        assert_eq!(steps_to_share_of_final(&spiky, 0.9, 1), Some(5000));
+        assert_eq!(steps_to_share_of_final(&spiky, 0.9, 5), Some(3000));
+        assert_eq!(steps_to_share_of_final(&rising[..4], 0.9, 5), None);
+
+        let rows = vec![row(10, "milk", 3, 0, 0.9, Some(10000)), row(10, "milk", 3, 1, 0.9, Some(10000)), row(15, "milk", 3, 0, 0.9, Some(10000))];
+        let mut a = build(&rows, &[]).unwrap();
+        let late: Vec<(u64, f64)> = rising.iter().map(|&(s, v)| (s + 2000, v)).collect();
+        let curves = vec![
+            CellCurve { grid: 10, seed: 0, points: rising.clone() },
+            CellCurve { grid: 10, seed: 1, points: late },
+            // An unfinished seed the CSV does not have: left out.
+            CellCurve { grid: 10, seed: 2, points: vec![(1000, 0.9); 5] },
+        ];
+        a.attach_training_curves(&curves);
+        assert_eq!(a.training[0].train_steps_to_90pct_of_final, Some(4000.0));
+        // Grid 15's seed has no curve: no figure rather than a partial one.
+        assert_eq!(a.training[1].train_steps_to_90pct_of_final, None);
+        assert!(markdown(&a).contains("| 10×10 | 2 | 60000 | 15 | 10000 | 4000 | — |"), "{}", markdown(&a));
     }
 
     #[test]
