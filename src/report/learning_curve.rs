@@ -22,7 +22,10 @@ const INK: Rgb = [30, 30, 30];
 /// and the mapping from (steps, value in [0, 1]) to pixels.
 pub struct Axes {
     pub canvas: Canvas,
+    /// x runs min_x..max_step, y runs min_y..1.
+    min_x: f64,
     max_step: f64,
+    min_y: f64,
     pw: f64,
     ph: f64,
 }
@@ -34,17 +37,25 @@ impl Axes {
 
     /// Axes whose x runs 0..max_step under `x_label` (a share when max_step is 1, in quarters).
     pub fn with_x_label(max_step: f64, title: &str, x_label: &str) -> Self {
+        Self::framed((0.0, max_step), 0.0, title, x_label)
+    }
+
+    /// Axes whose x runs over `x` (from 0 to 1 in quarters when the top is at most 1) and whose
+    /// y runs from `min_y` to 1 in quarters.
+    pub fn framed(x: (f64, f64), min_y: f64, title: &str, x_label: &str) -> Self {
         let mut c = Canvas::new(W, H, [255, 255, 255]);
         let (pw, ph) = (W as f64 - LEFT - RIGHT, H as f64 - TOP - BOTTOM);
-        let a = Axes { canvas: Canvas::new(1, 1, [0; 3]), max_step: if max_step <= 1.0 { 1.0 } else { max_step }, pw, ph };
+        let max_step = if x.1 <= 1.0 { 1.0 } else { x.1 };
+        let min_x = if x.0 < max_step { x.0 } else { 0.0 };
+        let a = Axes { canvas: Canvas::new(1, 1, [0; 3]), min_x, max_step, min_y: min_y.clamp(0.0, 0.75), pw, ph };
         for k in 0..=4 {
-            let v = k as f64 / 4.0;
+            let v = a.min_y + (1.0 - a.min_y) * k as f64 / 4.0;
             c.line((LEFT, a.y(v)), (LEFT + pw, a.y(v)), 1, GRID);
             let label = format!("{v:.2}");
             c.text(LEFT as i64 - Canvas::text_width(&label, 2) - 8, a.y(v) as i64 - 7, &label, 2, INK);
         }
-        let tick = if a.max_step <= 1.0 { 0.25 } else { nice_step(a.max_step / 5.0) };
-        let mut s = 0.0;
+        let tick = if a.max_step <= 1.0 { 0.25 } else { nice_step((a.max_step - a.min_x) / 5.0) };
+        let mut s = (a.min_x / tick).ceil() * tick;
         while s <= a.max_step + 1e-9 {
             c.line((a.x(s), TOP), (a.x(s), TOP + ph), 1, GRID);
             let label = if tick >= 1000.0 { format!("{}k", (s / 1000.0).round()) } else if tick < 1.0 { format!("{s:.2}") } else { format!("{s}") };
@@ -59,11 +70,11 @@ impl Axes {
     }
 
     pub fn x(&self, step: f64) -> f64 {
-        LEFT + self.pw * step / self.max_step
+        LEFT + self.pw * (step - self.min_x) / (self.max_step - self.min_x)
     }
 
     pub fn y(&self, v: f64) -> f64 {
-        TOP + self.ph * (1.0 - v.clamp(0.0, 1.0))
+        TOP + self.ph * (1.0 - (v.clamp(self.min_y, 1.0) - self.min_y) / (1.0 - self.min_y))
     }
 
     /// A polyline through (step, value) points.
@@ -168,6 +179,20 @@ mod seed_band_tests {
 
     fn rows(steps: &[u64], v: f64) -> Vec<EvalRow> {
         steps.iter().map(|&step| EvalRow { step, wall_s: 0.0, episodes: 10, success_rate: v, ci95_lo: 0.0, ci95_hi: 1.0, collision_rate: 0.0, mean_reward: v }).collect()
+    }
+
+    #[test]
+    fn framed_axes_map_their_ranges_onto_the_plot_area() {
+        let a = Axes::framed((10.0, 30.0), 0.5, "t", "grid side M");
+        let (left, right, top, bottom) = (a.x(10.0), a.x(30.0), a.y(1.0), a.y(0.5));
+        assert!((left - LEFT).abs() < 1e-9 && (right - left - a.pw).abs() < 1e-9, "{left} {right}");
+        assert!((a.x(20.0) - (left + right) / 2.0).abs() < 1e-9);
+        assert!((top - TOP).abs() < 1e-9 && (bottom - top - a.ph).abs() < 1e-9, "{top} {bottom}");
+        assert!((a.y(0.75) - (top + bottom) / 2.0).abs() < 1e-9);
+        // Below the range clamps to the floor; the default frame still starts at 0.
+        assert_eq!(a.y(0.2), bottom);
+        let d = Axes::with_x_label(4.0, "t", "x");
+        assert!((d.x(0.0) - LEFT).abs() < 1e-9 && (d.y(0.0) - TOP - d.ph).abs() < 1e-9);
     }
 
     #[test]

@@ -40,10 +40,17 @@ pub fn plot_levels(series: &BTreeMap<String, Vec<LevelRow>>, title: &str, path: 
     plot_series(series, title, "level / cited level", path)
 }
 
-/// Success with its interval against any x (`level`): one line per series.
+/// Success with its interval against any x (`level`, from its lowest to its highest value):
+/// one line per series.
 pub fn plot_series(series: &BTreeMap<String, Vec<LevelRow>>, title: &str, x_label: &str, path: &Path) -> Result<()> {
-    let max_level = series.values().flatten().map(|r| r.level).fold(0.0, f64::max);
-    let mut axes = Axes::with_x_label(max_level.max(2.0), title, x_label);
+    let rows = || series.values().flatten();
+    let max_level = rows().map(|r| r.level).fold(0.0, f64::max).max(2.0);
+    let min_level = rows().map(|r| r.level).fold(f64::INFINITY, f64::min).min(max_level);
+    // Success from the quarter below the lowest whisker: points near 1 stay apart.
+    let lowest = rows().map(|r| r.ci95_lo.min(r.success)).fold(1.0, f64::min);
+    // A margin keeps the end points' whiskers off the frame (none below a level of 0).
+    let pad = 0.05 * (max_level - min_level);
+    let mut axes = Axes::framed(((min_level - pad).max(0.0), max_level + pad), (lowest * 4.0).floor() / 4.0, title, x_label);
     for (i, rows) in series.values().enumerate() {
         let colour = COLOURS[i % COLOURS.len()];
         let pts: Vec<(f64, f64)> = rows.iter().map(|r| (r.level, r.success)).collect();
