@@ -135,13 +135,13 @@ pub fn run(_cfg: Config, what: What) -> Result<()> {
         }
         What::Grid { csv, paper, sweep, obstacles, out } => {
             use crate::experiments::grid_ablation as ga;
-            let mut a = ga::build(&ga::read_collected(&csv)?, &ga::read_paper(&Config::locate(&paper))?)?;
             use crate::pipeline::run_log::{EVAL, EvalRow, PROGRESS, ProgressRow};
-            let training = grid_curves(&sweep, PROGRESS, |r: &ProgressRow| (r.step, r.success_rate))?;
-            a.attach_training_curves(&training);
+            let mut a = ga::build(&ga::read_collected(&csv)?, &ga::read_paper(&Config::locate(&paper))?)?;
             if !a.counts().contains(&obstacles) {
                 anyhow::bail!("--obstacles {obstacles}: the CSV has counts {:?}", a.counts());
             }
+            let training = grid_curves(&sweep, PROGRESS, |r: &ProgressRow| (r.step, r.success_rate))?;
+            a.attach_training_curves(&training);
             std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
             let md = ga::markdown(&a);
             crate::pipeline::atomic_file::replace_atomically(&out.join("grid.md"), |tmp| Ok(std::fs::write(tmp, &md)?))?;

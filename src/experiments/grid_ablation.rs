@@ -56,7 +56,6 @@ pub struct Point {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Training {
     pub grid: usize,
-    pub seeds: usize,
     /// The finished cells' seeds.
     pub seed_ids: Vec<u64>,
     pub steps: u64,
@@ -152,7 +151,6 @@ pub fn build(rows: &[CollectedRow], paper: &[PaperRow]) -> Result<GridAblation> 
             let reached: Vec<f64> = seeds.values().filter_map(|r| r.steps_to_90pct_of_final.map(|s| s as f64)).collect();
             Training {
                 grid,
-                seeds: seeds.len(),
                 seed_ids: seeds.keys().copied().collect(),
                 steps: seeds.values().map(|r| r.steps).max().unwrap_or(0),
                 train_wall_s: seeds.values().map(|r| r.train_wall_s).sum::<f64>() / n,
@@ -212,7 +210,7 @@ pub fn markdown(a: &GridAblation) -> String {
     for t in &a.training {
         let paper = t.paper_converged_steps.map_or("—".to_string(), |v| format!("~{}k", v / 1000));
         let (validation, training) = (steps(t.steps_to_90pct_of_final), steps(t.train_steps_to_90pct_of_final));
-        let _ = writeln!(s, "| {0}×{0} | {1} | {2} | {3:.0} | {validation} | {training} | {paper} |", t.grid, t.seeds, t.steps, t.train_wall_s / 60.0);
+        let _ = writeln!(s, "| {0}×{0} | {1} | {2} | {3:.0} | {validation} | {training} | {paper} |", t.grid, t.seed_ids.len(), t.steps, t.train_wall_s / 60.0);
     }
     let objects = a.objects();
     let _ = writeln!(s, "\nTest success (500 held-out scenes a cell; [95 % interval]; the paper's number after the bar):\n");
@@ -300,7 +298,7 @@ mod tests {
         assert!((p.success - 0.92).abs() < 1e-12 && p.seeds == 2 && p.paper == Some(0.89));
         assert_eq!(a.point(10, "sneaker", 3).unwrap().paper, None);
         // Training figures once per cell, not per evaluation row (seed 0 has more rows).
-        assert_eq!((a.training[0].seeds, a.training[0].train_wall_s), (2, 900.0));
+        assert_eq!((a.training[0].seed_ids.len(), a.training[0].train_wall_s), (2, 900.0));
         assert_eq!(a.training[0].steps_to_90pct_of_final, Some(15000.0));
         assert_eq!(a.training[0].paper_converged_steps, Some(200000));
         assert_eq!(a.training[1].steps_to_90pct_of_final, None);
