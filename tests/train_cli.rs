@@ -194,6 +194,43 @@ fn bench_floor_sums_the_updates_products() {
     assert!(v["measured_ms"].as_f64().unwrap() > 0.0 && v["floor_ms"].as_f64().unwrap() > 0.0);
 }
 
+/// `learner.precision: bf16` trains where the CPU has bf16 instructions (and the run's config
+/// says so) and is refused in one line where it has none; an unknown precision is named.
+#[test]
+fn bf16_precision_runs_or_is_refused_by_what_the_cpu_has() {
+    let out = dir("bf16");
+    let o = out.to_str().unwrap();
+    let args = ["train", "--precision", "bf16", "--repr", "pfr", "--grid", "6", "--obstacles", "mixed", "--steps", "24", "--sync", "--eval-every", "0", "--out", o];
+    match safethrow::learning::precision::bf16_supported() {
+        Ok(()) => {
+            ok(&args);
+            let config = std::fs::read_to_string(out.join("config.json")).unwrap();
+            assert!(config.contains(r#""precision": "bf16""#), "{config}");
+        }
+        Err(_) => assert_fails_naming(&args, "learner.precision \"bf16\""),
+    }
+    let cfg = out.with_extension("json");
+    std::fs::write(&cfg, r#"{"learner": {"precision": "fp8"}}"#).unwrap();
+    assert_fails_naming(&["--config", cfg.to_str().unwrap(), "train", "--out", o], "fp8");
+    std::fs::remove_dir_all(&out).ok();
+}
+
+/// The bf16 check moves losses and gradient norms by little but not by nothing (bf16 ran),
+/// and starts the two bf16 learners from f32's exact state.
+#[test]
+fn bench_precision_compares_bf16_with_f32() {
+    let args = ["bench", "precision", "--updates", "3", "--transitions", "64", "--threads", "1", "--json"];
+    if !safethrow::learning::blas::has_bf16() {
+        return assert_fails_naming(&args, "bf16 products need MKL");
+    }
+    let v: serde_json::Value = serde_json::from_str(&ok(&args)).unwrap();
+    for d in v["same_weights"].as_array().unwrap().iter().chain(v["own_weights"].as_array().unwrap()) {
+        let max = d["max"].as_f64().unwrap();
+        assert!(max > 0.0 && max < 0.05, "{}: {max}", d["quantity"]);
+    }
+    assert_eq!(v["updates"], 3);
+}
+
 #[test]
 fn ctrl_c_writes_a_checkpoint_and_the_run_resumes() {
     let out = dir("sigint");

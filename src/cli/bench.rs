@@ -18,6 +18,9 @@ pub struct LearnerArgs {
     /// Threads for the matrix arithmetic (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
+    /// The large products' operands (learner.precision).
+    #[arg(long, value_enum, default_value = "f32")]
+    precision: crate::learning::precision::Precision,
     #[arg(long, default_value_t = 10.0)]
     seconds: f64,
     #[arg(long)]
@@ -27,6 +30,7 @@ pub struct LearnerArgs {
 /// The config, input layout and thread count a learner benchmark runs with.
 fn learner_setup(mut cfg: Config, args: &LearnerArgs) -> Result<(Config, crate::learning::nets::InputSpec, usize)> {
     cfg.learner.algo = args.algo;
+    cfg.learner.precision = args.precision;
     cfg.pfr.grid = args.grid;
     cfg.validate()?;
     if !(args.seconds > 0.0) {
@@ -64,6 +68,34 @@ pub enum What {
     /// The arithmetic floor of one update: its matrix products, each timed alone, summed; and
     /// the measured update beside it.
     Floor(LearnerArgs),
+    /// bf16 against f32 on the same batches of real throws: per-update losses and gradient
+    /// norms, from the f32 learner's state each update and along bf16's own weights.
+    Precision {
+        #[arg(long, value_enum, default_value = "sac")]
+        algo: crate::learning::hyper::Algo,
+        #[arg(long, value_enum, default_value = "pfr")]
+        repr: crate::pipeline::settings::Repr,
+        #[arg(long, default_value_t = 15)]
+        grid: usize,
+        /// 0..=8, or `mixed` (PFR only).
+        #[arg(long, default_value = "mixed")]
+        obstacles: crate::pipeline::settings::Obstacles,
+        #[arg(long, default_value_t = 1000)]
+        updates: u64,
+        /// Real throws in the buffer the batches come from.
+        #[arg(long, default_value_t = 4096)]
+        transitions: usize,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Threads for the matrix arithmetic (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Write every update's row here.
+        #[arg(long)]
+        csv: Option<std::path::PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
     /// Impacts: objects dropped and thrown onto the basket floor and the floor, and real random
     /// throws, against penetration, rest, settling and rebound targets.
     Drop {
@@ -181,6 +213,34 @@ pub fn run(cfg: Config, what: What) -> Result<()> {
                     r.algo, r.input, r.batch_size, r.updates_per_s, r.ms_per_update, r.threads, r.blas, r.parameters_actor, r.parameters_critic
                 )
             }
+        }
+        What::Precision { algo, repr, grid, obstacles, updates, transitions, seed, threads, csv, json } => {
+            if updates == 0 || transitions == 0 {
+                bail!("--updates and --transitions must be at least 1");
+            }
+            let mut cfg = cfg;
+            cfg.learner.algo = algo;
+            cfg.pfr.grid = grid;
+            cfg.validate()?;
+            let threads = threads.unwrap_or_else(crate::experiments::parallel::default_workers).max(1);
+            // SAFETY: set before any other thread of this process exists.
+            unsafe { crate::learning::blas::set_learner_threads(threads) };
+            let (rows, r) = crate::experiments::bench_precision::compare_precisions(&cfg, repr, obstacles, crate::task::objects::ObjectKind::Milk, updates, transitions, seed)?;
+            if let Some(path) = &csv {
+                crate::experiments::bench_precision::write_rows(&rows, path)?;
+            }
+            if json {
+                return print_json(&r);
+            }
+            let cpu = if r.cpu_bf16_instructions.is_empty() { "no bf16 instructions, so MKL emulates them: same rounding, no speed".to_string() } else { r.cpu_bf16_instructions.join(", ") };
+            say!("{} {:?} batch {}, {} updates on {} real throws ({cpu}); f32 {:.1} s, bf16 {:.1} s", r.algo, r.input, r.batch_size, r.updates, r.transitions, r.seconds_f32, r.seconds_bf16_own)?;
+            for (label, diffs) in [("from f32's state each update", &r.same_weights), ("along bf16's own weights", &r.own_weights)] {
+                say!("  |bf16 − f32| / |f32|, {label} (median / p95 / max):")?;
+                for d in diffs {
+                    say!("    {:<17} {:.2e} / {:.2e} / {:.2e}", d.quantity, d.median, d.p95, d.max)?;
+                }
+            }
+            Ok(())
         }
         What::Floor(args) => {
             let (cfg, input, threads) = learner_setup(cfg, &args)?;

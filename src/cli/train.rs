@@ -33,6 +33,9 @@ pub struct Args {
     workers: Option<usize>,
     #[arg(long)]
     learner_threads: Option<usize>,
+    /// The large products' operands: f32, or bf16 with f32 accumulation (learner.precision).
+    #[arg(long, value_enum)]
+    precision: Option<crate::learning::precision::Precision>,
     #[arg(long)]
     seed: Option<u64>,
     /// One thread, in order: bit-for-bit reproducible from the seed.
@@ -62,6 +65,9 @@ impl Args {
         let t = &mut cfg.train;
         if let Some(a) = self.algo {
             cfg.learner.algo = a;
+        }
+        if let Some(p) = self.precision {
+            cfg.learner.precision = p;
         }
         if let Some(r) = self.repr {
             t.repr = r;

@@ -18,3 +18,4 @@ pub mod sweep_rates;
 pub mod table1;
 pub mod bench_floor;
 pub mod bench_learner;
+pub mod bench_precision;

@@ -92,10 +92,10 @@ impl Agent {
         let spec = NetSpec { algo: hp.algo, input, act_dim, hidden: hp.hidden.clone(), n_critics: hp.n_critics() };
         let mut init = ChaCha8Rng::seed_from_u64(seed);
         let mut pb = ParamBuilder::new("actor", &mut init);
-        let actor = ActorNet::new(&mut pb, input, &hp.hidden, act_dim, hp.algo == Algo::Sac)?;
+        let actor = ActorNet::new(&mut pb, input, &hp.hidden, act_dim, hp.algo == Algo::Sac, hp.precision)?;
         let actor_p = pb.build()?;
         let mut pb = ParamBuilder::new("critic", &mut init);
-        let critic = CriticNet::new(&mut pb, input, &hp.hidden, act_dim, hp.n_critics())?;
+        let critic = CriticNet::new(&mut pb, input, &hp.hidden, act_dim, hp.n_critics(), hp.precision)?;
         let critic_p = pb.build()?;
         let lr = hp.learning_rate;
         let entropy = if hp.algo == Algo::Sac {
@@ -184,9 +184,10 @@ impl Agent {
         Ok(())
     }
 
-    /// A frozen copy of the actor for workers and evaluation.
+    /// A frozen copy of the actor for workers and evaluation (in f32 whatever the learner's
+    /// precision: a policy file acts the same).
     pub fn policy(&self) -> Result<Policy> {
-        Ok(Policy { actor: self.actor.clone(), params: self.actor_p.snapshot()?, version: self.updates })
+        Ok(Policy { actor: self.actor.in_f32(), params: self.actor_p.snapshot()?, version: self.updates })
     }
 
     /// How workers explore with this algorithm.

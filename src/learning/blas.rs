@@ -213,12 +213,35 @@ fn split_rows<T: Sync>(dst: &mut [f32], ldd: usize, m: usize, n: usize, k: usize
 
 /// f32 to bf16, rounding to nearest even (NaN stays NaN).
 pub fn to_bf16(x: &[f32]) -> Vec<u16> {
-    x.iter()
-        .map(|v| {
-            let b = v.to_bits();
-            if v.is_nan() { ((b >> 16) | 0x40) as u16 } else { ((b + 0x7fff + ((b >> 16) & 1)) >> 16) as u16 }
-        })
-        .collect()
+    let mut out = Vec::new();
+    to_bf16_into(x, &mut out);
+    out
+}
+
+/// `to_bf16` into a reused buffer (overwritten).
+pub fn to_bf16_into(x: &[f32], out: &mut Vec<u16>) {
+    out.clear();
+    out.extend(x.iter().map(|v| {
+        let b = v.to_bits();
+        if v.is_nan() { ((b >> 16) | 0x40) as u16 } else { ((b + 0x7fff + ((b >> 16) & 1)) >> 16) as u16 }
+    }));
+}
+
+/// `matmul`, or with `bf16` from bf16 copies of both operands (f32 accumulation).
+pub fn matmul_in(bf16: bool, dst: &mut [f32], m: usize, n: usize, k: usize, lhs: Operand, rhs: Operand) -> anyhow::Result<()> {
+    if !bf16 {
+        matmul(dst, m, n, k, lhs, rhs);
+        return Ok(());
+    }
+    let (l, r) = (to_bf16(lhs.data), to_bf16(rhs.data));
+    matmul_bf16(dst, m, n, k, Operand { data: &l, rs: lhs.rs, cs: lhs.cs }, Operand { data: &r, rs: rhs.rs, cs: rhs.cs })
+}
+
+/// `matmul` from bf16 operands with f32 accumulation, on the learner's threads (recorded as
+/// `matmul` records its products).
+pub fn matmul_bf16(dst: &mut [f32], m: usize, n: usize, k: usize, lhs: Operand<u16>, rhs: Operand<u16>) -> anyhow::Result<()> {
+    record(ProductShape { m, n, k, lhs_transposed: transposed(&lhs, k), rhs_transposed: transposed(&rhs, n), pieces: 1 });
+    product_bf16(dst, n, m, n, k, lhs, rhs, false, threads())
 }
 
 /// Whether MKL's bf16 product (bf16 operands, f32 accumulation) is loaded.
@@ -226,21 +249,38 @@ pub fn has_bf16() -> bool {
     MKL.get_or_init(load_mkl).as_ref().is_some_and(|m| m.gemm_bf16.is_some())
 }
 
-/// `product` with bf16 operands and f32 accumulation (MKL's cblas_gemm_bf16bf16f32); an error
-/// when MKL or its bf16 product is absent.
+/// MKL's bf16 product (bf16 operands, f32 accumulation), once found: the convolutions fetch it
+/// before their threads start, so no product inside them can fail.
+#[derive(Clone, Copy)]
+pub struct Bf16Kernel(GemmBf16);
+
+/// MKL's bf16 product (cblas_gemm_bf16bf16f32); an error when MKL or its bf16 product is absent.
+pub fn bf16_kernel() -> anyhow::Result<Bf16Kernel> {
+    match MKL.get_or_init(load_mkl).as_ref().and_then(|m| m.gemm_bf16) {
+        Some(gemm) => Ok(Bf16Kernel(gemm)),
+        None => anyhow::bail!("bf16 products need MKL's cblas_gemm_bf16bf16f32 (scripts/setup_mkl.sh), and it is not loaded"),
+    }
+}
+
+impl Bf16Kernel {
+    /// `product` from bf16 operands.
+    #[allow(clippy::too_many_arguments)]
+    pub fn product(self, dst: &mut [f32], ldd: usize, m: usize, n: usize, k: usize, lhs: Operand<u16>, rhs: Operand<u16>, accumulate: bool, threads: usize) {
+        assert!(m == 0 || dst.len() >= (m - 1) * ldd + n, "matmul: destination too small");
+        split_rows(dst, ldd, m, n, k, lhs, threads, |d, mr, l| {
+            let (ta, lda) = if !transposed(&l, k) { (CBLAS_NO_TRANS, l.rs) } else { (CBLAS_TRANS, l.cs.max(mr)) };
+            let (tb, ldb) = if !transposed(&rhs, n) { (CBLAS_NO_TRANS, rhs.rs) } else { (CBLAS_TRANS, rhs.cs.max(k)) };
+            let beta = if accumulate { 1.0 } else { 0.0 };
+            // SAFETY: as in mkl_product, with u16 (MKL_BF16) operands.
+            unsafe { (self.0)(CBLAS_ROW_MAJOR, ta, tb, mr as c_int, n as c_int, k as c_int, 1.0, l.data.as_ptr(), lda.max(1) as c_int, rhs.data.as_ptr(), ldb.max(1) as c_int, beta, d.as_mut_ptr(), ldd.max(1) as c_int) };
+        });
+    }
+}
+
+/// `product` with bf16 operands and f32 accumulation; an error when MKL's bf16 product is absent.
 #[allow(clippy::too_many_arguments)]
 pub fn product_bf16(dst: &mut [f32], ldd: usize, m: usize, n: usize, k: usize, lhs: Operand<u16>, rhs: Operand<u16>, accumulate: bool, threads: usize) -> anyhow::Result<()> {
-    assert!(m == 0 || dst.len() >= (m - 1) * ldd + n, "matmul: destination too small");
-    let Some(gemm) = MKL.get_or_init(load_mkl).as_ref().and_then(|m| m.gemm_bf16) else {
-        anyhow::bail!("bf16 products need MKL's cblas_gemm_bf16bf16f32 (scripts/setup_mkl.sh), and it is not loaded");
-    };
-    split_rows(dst, ldd, m, n, k, lhs, threads, |d, mr, l| {
-        let (ta, lda) = if !transposed(&l, k) { (CBLAS_NO_TRANS, l.rs) } else { (CBLAS_TRANS, l.cs.max(mr)) };
-        let (tb, ldb) = if !transposed(&rhs, n) { (CBLAS_NO_TRANS, rhs.rs) } else { (CBLAS_TRANS, rhs.cs.max(k)) };
-        let beta = if accumulate { 1.0 } else { 0.0 };
-        // SAFETY: as in mkl_product, with u16 (MKL_BF16) operands.
-        unsafe { gemm(CBLAS_ROW_MAJOR, ta, tb, mr as c_int, n as c_int, k as c_int, 1.0, l.data.as_ptr(), lda.max(1) as c_int, rhs.data.as_ptr(), ldb.max(1) as c_int, beta, d.as_mut_ptr(), ldd.max(1) as c_int) };
-    });
+    bf16_kernel()?.product(dst, ldd, m, n, k, lhs, rhs, accumulate, threads);
     Ok(())
 }
 

@@ -10,7 +10,9 @@
 //! straight back onto the image by col2im). The blocks are shared statically over the learner's
 //! threads, each with its own dW, summed in a fixed order, so results do not depend on scheduling.
 //! Column layout: row (b, y, x) of the output, column (ky·3 + kx)·C + c.
-use super::blas::{self, Operand, ProductShape};
+//! With `bf16`, the images, weights and output gradients are rounded to bf16 once per pass and
+//! the columns built from them, so every product reads bf16 operands (f32 accumulation).
+use super::blas::{self, Bf16Kernel, Operand, ProductShape, to_bf16, to_bf16_into};
 use super::inplace::{slice as f32_slice, with_data};
 use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
 use std::ops::Range;
@@ -25,8 +27,8 @@ pub fn out_side(side: usize) -> usize {
 /// Column values per block of images: 128 K floats (512 KB) stay in a Zen 4 or recent Intel L2.
 const BLOCK_FLOATS: usize = 128 * 1024;
 
-/// im2col of `b` [H, W, C] images held in a slice, appended to `out`: [B·Ho·Wo, 9·C].
-pub fn im2col_into(src: &[f32], b: usize, h: usize, w: usize, c: usize, out: &mut Vec<f32>) {
+/// im2col of `b` [H, W, C] images held in a slice, into `out` (overwritten): [B·Ho·Wo, 9·C].
+pub fn im2col_into<T: Copy>(src: &[T], b: usize, h: usize, w: usize, c: usize, out: &mut Vec<T>) {
     let (ho, wo) = (out_side(h), out_side(w));
     out.clear();
     out.reserve(b * ho * wo * K * K * c);
@@ -78,6 +80,7 @@ pub struct Conv3x3 {
     pub c: usize,
     pub relu: bool,
     pub threads: usize,
+    pub bf16: bool,
 }
 
 /// Splits `b` images into one contiguous range per thread (static, so reproducible).
@@ -132,14 +135,24 @@ impl CustomOp3 for Conv3x3 {
         let out_row = self.out_row(o);
         let mut y = vec![0.0f32; b * out_row];
         let ranges = thread_ranges(b, threads);
+        let half = self.half(x, wt).map_err(candle_err)?;
         let run = |_: usize, range: Range<usize>, y: &mut [f32]| {
-            let mut cols = Vec::new();
+            let (mut cols, mut cols16) = (Vec::new(), Vec::new());
             for (j, n0) in range.clone().step_by(per_block).enumerate() {
                 let nb = per_block.min(range.end - n0);
-                im2col_into(&x[n0 * row..(n0 + nb) * row], nb, self.h, self.w, self.c, &mut cols);
                 let yb = &mut y[j * per_block * out_row..][..nb * out_row];
                 let rows = nb * out_row / o;
-                blas::product(yb, o, rows, o, k, Operand { data: &cols, rs: k, cs: 1 }, Operand { data: wt, rs: o, cs: 1 }, false, 1);
+                let images = n0 * row..(n0 + nb) * row;
+                match &half {
+                    Some(h) => {
+                        im2col_into(&h.x[images], nb, self.h, self.w, self.c, &mut cols16);
+                        h.kernel.product(yb, o, rows, o, k, Operand { data: &cols16, rs: k, cs: 1 }, Operand { data: &h.w, rs: o, cs: 1 }, false, 1);
+                    }
+                    None => {
+                        im2col_into(&x[images], nb, self.h, self.w, self.c, &mut cols);
+                        blas::product(yb, o, rows, o, k, Operand { data: &cols, rs: k, cs: 1 }, Operand { data: wt, rs: o, cs: 1 }, false, 1);
+                    }
+                }
                 for r in yb.chunks_exact_mut(o) {
                     for (v, bv) in r.iter_mut().zip(bias) {
                         *v = if self.relu { (*v + bv).max(0.0) } else { *v + bv };
@@ -159,7 +172,12 @@ impl CustomOp3 for Conv3x3 {
             return Ok((None, None, None));
         }
         self.record(b, o, [false, want_dw, want_dx]);
-        let (dx, dw) = with_data(x, |xv| with_data(w, |wv| with_data(res, |yv| with_data(grad, |gv| Ok(self.backward(xv, wv, yv, gv, (b, k, o), want_dw, want_dx))))))?;
+        let (dx, dw) = with_data(x, |xv| {
+            with_data(w, |wv| {
+                let half = self.half(if want_dw { xv } else { &[] }, wv).map_err(candle_err)?;
+                with_data(res, |yv| with_data(grad, |gv| Ok(self.backward(xv, wv, yv, gv, (b, k, o), want_dw, want_dx, half.as_ref()))))
+            })
+        })?;
         let dev = x.device();
         let dx = dx.map(|dx| Tensor::from_vec(dx, (b, row), dev)).transpose()?;
         let Some((dw, db)) = dw else { return Ok((dx, None, None)) };
@@ -169,11 +187,31 @@ impl CustomOp3 for Conv3x3 {
 
 type WeightGrads = (Vec<f32>, Vec<f32>);
 
+/// A pass's operands rounded to bf16 once, with the kernel that reads them.
+struct Half {
+    kernel: Bf16Kernel,
+    x: Vec<u16>,
+    w: Vec<u16>,
+}
+
+fn candle_err(e: anyhow::Error) -> candle_core::Error {
+    candle_core::Error::Msg(e.to_string())
+}
+
 impl Conv3x3 {
+    /// The images and weights in bf16 when this layer runs in bf16 (an error where MKL's bf16
+    /// product is absent), else None.
+    fn half(&self, x: &[f32], w: &[f32]) -> anyhow::Result<Option<Half>> {
+        if !self.bf16 {
+            return Ok(None);
+        }
+        Ok(Some(Half { kernel: blas::bf16_kernel()?, x: to_bf16(x), w: to_bf16(w) }))
+    }
+
     /// dx (when wanted) and (dW, db) (when wanted) from the input, weights, output and the
-    /// output's gradient.
+    /// output's gradient; from bf16 operands when `half` holds them.
     #[allow(clippy::too_many_arguments)]
-    fn backward(&self, xv: &[f32], wv: &[f32], yv: &[f32], g: &[f32], (b, k, o): (usize, usize, usize), want_dw: bool, want_dx: bool) -> (Option<Vec<f32>>, Option<WeightGrads>) {
+    fn backward(&self, xv: &[f32], wv: &[f32], yv: &[f32], g: &[f32], (b, k, o): (usize, usize, usize), want_dw: bool, want_dx: bool, half: Option<&Half>) -> (Option<Vec<f32>>, Option<WeightGrads>) {
         let row = self.in_row();
         let (per_block, threads) = self.plan(b, o);
         let out_row = self.out_row(o);
@@ -181,7 +219,7 @@ impl Conv3x3 {
         let mut dx = if want_dx { vec![0.0f32; b * row] } else { Vec::new() };
         let partials = std::sync::Mutex::new(vec![(Vec::new(), Vec::new()); ranges.len()]);
         let run = |slot: usize, range: Range<usize>, dx: &mut [f32]| {
-            let (mut cols, mut gm) = (Vec::new(), Vec::new());
+            let (mut cols, mut gm, mut cols16, mut gm16) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
             let mut dcols = vec![0.0f32; if want_dx { per_block * out_row / o * k } else { 0 }];
             let (mut dw, mut db) = (vec![0.0f32; if want_dw { k * o } else { 0 }], vec![0.0f32; if want_dw { o } else { 0 }]);
             for (j, n0) in range.clone().step_by(per_block).enumerate() {
@@ -191,10 +229,22 @@ impl Conv3x3 {
                 // ReLU passes the gradient where its output was positive (a select, not a branch).
                 gm.clear();
                 gm.extend(g[span.clone()].iter().zip(&yv[span]).map(|(g, y)| if !self.relu || *y > 0.0 { *g } else { 0.0 }));
+                if half.is_some() {
+                    to_bf16_into(&gm, &mut gm16);
+                }
+                let images = n0 * row..(n0 + nb) * row;
                 if want_dw {
-                    im2col_into(&xv[n0 * row..(n0 + nb) * row], nb, self.h, self.w, self.c, &mut cols);
                     // dW += colsᵀ·g: colsᵀ(i, r) = cols[r·k + i].
-                    blas::product(&mut dw, o, k, o, rows, Operand { data: &cols, rs: 1, cs: k }, Operand { data: &gm, rs: o, cs: 1 }, true, 1);
+                    match half {
+                        Some(h) => {
+                            im2col_into(&h.x[images.clone()], nb, self.h, self.w, self.c, &mut cols16);
+                            h.kernel.product(&mut dw, o, k, o, rows, Operand { data: &cols16, rs: 1, cs: k }, Operand { data: &gm16, rs: o, cs: 1 }, true, 1);
+                        }
+                        None => {
+                            im2col_into(&xv[images.clone()], nb, self.h, self.w, self.c, &mut cols);
+                            blas::product(&mut dw, o, k, o, rows, Operand { data: &cols, rs: 1, cs: k }, Operand { data: &gm, rs: o, cs: 1 }, true, 1);
+                        }
+                    }
                     for r in gm.chunks_exact(o) {
                         for (d, v) in db.iter_mut().zip(r) {
                             *d += v;
@@ -203,7 +253,10 @@ impl Conv3x3 {
                 }
                 if want_dx {
                     // dcols = g·Wᵀ, then back onto the images they came from.
-                    blas::product(&mut dcols, k, rows, k, o, Operand { data: &gm, rs: o, cs: 1 }, Operand { data: wv, rs: 1, cs: o }, false, 1);
+                    match half {
+                        Some(h) => h.kernel.product(&mut dcols, k, rows, k, o, Operand { data: &gm16, rs: o, cs: 1 }, Operand { data: &h.w, rs: 1, cs: o }, false, 1),
+                        None => blas::product(&mut dcols, k, rows, k, o, Operand { data: &gm, rs: o, cs: 1 }, Operand { data: wv, rs: 1, cs: o }, false, 1),
+                    }
                     col2im_add(&dcols[..rows * k], nb, self.h, self.w, self.c, &mut dx[j * per_block * row..][..nb * row]);
                 }
             }
@@ -276,7 +329,7 @@ mod tests {
         let theirs = theirs.permute((0, 2, 3, 1))?.reshape((b, ho * wo * o))?;
         let g2 = (&theirs * &weights)?.sum_all()?.backward()?;
         for threads in [1, 2] {
-            let op = Conv3x3 { h, w, c, relu: true, threads };
+            let op = Conv3x3 { h, w, c, relu: true, threads, bf16: false };
             assert!(op.plan(b, o).1 == threads && op.plan(b, o).0 < b, "the test must exercise threads and blocks");
             let ours = x.as_tensor().apply_op3(wt.as_tensor(), bias.as_tensor(), op)?;
             assert!(max_diff(&ours, &theirs)? < 1e-5, "{threads} threads: values differ");
@@ -289,6 +342,44 @@ mod tests {
         Ok(())
     }
 
+    /// With bf16 operands, values and all gradients stay within the bound rounding both operands
+    /// of each product implies (see `fused`'s test: (2u + u² + 2k·2⁻²⁴(1+u)²) times the product
+    /// of the absolute values, which is this op on |x|, |W| and |g| in f32), and differ from f32.
+    #[test]
+    fn bf16_stays_within_its_rounding_bound() -> candle_core::Result<()> {
+        if !blas::has_bf16() {
+            eprintln!("MKL's bf16 product is not loaded: bf16 convolution check skipped");
+            return Ok(());
+        }
+        let dev = &Device::Cpu;
+        let (b, h, w, c, o) = (24, 20, 19, 4, 16);
+        let (ho, wo) = (out_side(h), out_side(w));
+        let x = Var::from_vec(ramp(b * h * w * c, 0.141), (b, h * w * c), dev)?;
+        let wt = Var::from_vec(ramp(K * K * c * o, 0.0437), (K * K * c, o), dev)?;
+        let bias = Var::from_vec(ramp(o, 0.05), o, dev)?;
+        let g = Tensor::from_vec(ramp(b * ho * wo * o, 0.31), (b, ho * wo * o), dev)?;
+        let run = |x: &Tensor, wt: &Tensor, bias: &Tensor, g: &Tensor, bf16: bool| -> candle_core::Result<[Tensor; 3]> {
+            let (xv, wv, bv) = (Var::from_tensor(x)?, Var::from_tensor(wt)?, Var::from_tensor(bias)?);
+            let y = xv.as_tensor().apply_op3(wv.as_tensor(), bv.as_tensor(), Conv3x3 { h, w, c, relu: false, threads: 2, bf16 })?;
+            let grads = (&y * g)?.sum_all()?.backward()?;
+            let grad = |v: &Var| grads.get(v.as_tensor()).cloned().expect("grad");
+            Ok([y, grad(&xv), grad(&wv)])
+        };
+        let f32s = run(x.as_tensor(), wt.as_tensor(), bias.as_tensor(), &g, false)?;
+        let bf16s = run(x.as_tensor(), wt.as_tensor(), bias.as_tensor(), &g, true)?;
+        let abs = run(&x.as_tensor().abs()?, &wt.as_tensor().abs()?, &bias.as_tensor().zeros_like()?, &g.abs()?, false)?;
+        let u = 2f32.powi(-8);
+        let factor = |k: usize| 2.0 * u + u * u + 2.0 * k as f32 * 2f32.powi(-24) * (1.0 + u).powi(2);
+        // Inner lengths: 9c for y; o plus the 9 col2im additions for dx; every output pixel for dW.
+        for (i, (what, k)) in [("y", K * K * c), ("dx", o + K * K), ("dW", b * ho * wo)].into_iter().enumerate() {
+            let moved = (&bf16s[i] - &f32s[i])?.abs()?;
+            let excess = (&moved - (&abs[i] * factor(k) as f64)?)?.flatten_all()?.max(0)?.to_scalar::<f32>()?;
+            assert!(excess <= 0.0, "{what}: beyond the bf16 rounding bound by {excess}");
+            assert!(moved.flatten_all()?.max(0)?.to_scalar::<f32>()? > 0.0, "{what}: identical to f32, so bf16 was not used");
+        }
+        Ok(())
+    }
+
     /// Data inputs get no gradient, detached weights none either.
     #[test]
     fn skips_gradients_nobody_needs() -> candle_core::Result<()> {
@@ -297,7 +388,7 @@ mod tests {
         let x = Var::from_vec(ramp(2 * h * w * c, 0.1), (2, h * w * c), dev)?;
         let wt = Var::from_vec(ramp(K * K * c * o, 0.1), (K * K * c, o), dev)?;
         let bias = Var::from_vec(ramp(o, 0.1), o, dev)?;
-        let op = Conv3x3 { h, w, c, relu: false, threads: 1 };
+        let op = Conv3x3 { h, w, c, relu: false, threads: 1, bf16: false };
         let g = x.as_tensor().detach().apply_op3(wt.as_tensor(), bias.as_tensor(), op)?.sum_all()?.backward()?;
         assert!(g.get(wt.as_tensor()).is_some() && g.get(x.as_tensor()).is_none());
         let g = x.as_tensor().apply_op3(&wt.as_detached_tensor(), &bias.as_detached_tensor(), op)?.sum_all()?.backward()?;

@@ -3,13 +3,19 @@
 //! three nodes, and its backward allocates a zero tensor per edge and always computes every
 //! gradient; this one skips dx when x is data and dW, db when the weights are a detached view
 //! (the actor loss reads the critic that way), which halves the critic's share of that loss.
-use super::blas::{Operand, matmul};
+//! With `bf16`, its three products read bf16 copies of their operands (f32 accumulation).
+use super::blas::{Operand, matmul_in};
 use super::inplace::{slice, with_data};
 use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
 
 #[derive(Debug, Clone, Copy)]
 pub struct LinearOp {
     pub relu: bool,
+    pub bf16: bool,
+}
+
+fn candle_err(e: anyhow::Error) -> candle_core::Error {
+    candle_core::Error::Msg(e.to_string())
 }
 
 impl CustomOp3 for LinearOp {
@@ -24,7 +30,7 @@ impl CustomOp3 for LinearOp {
         }
         let (x, w, b) = (slice(xs, xl, "x")?, slice(ws, wl, "W")?, slice(bs, bl, "b")?);
         let mut y = vec![0.0f32; rows * fan_out];
-        matmul(&mut y, rows, fan_out, fan_in, Operand { data: x, rs: fan_in, cs: 1 }, Operand { data: w, rs: fan_out, cs: 1 });
+        matmul_in(self.bf16, &mut y, rows, fan_out, fan_in, Operand { data: x, rs: fan_in, cs: 1 }, Operand { data: w, rs: fan_out, cs: 1 }).map_err(candle_err)?;
         for row in y.chunks_exact_mut(fan_out) {
             for (v, bias) in row.iter_mut().zip(b) {
                 *v += bias;
@@ -56,10 +62,7 @@ impl CustomOp3 for LinearOp {
         let dx = if x.track_op() {
             let mut dx = vec![0.0f32; rows * fan_in];
             // dx = g·Wᵀ: Wᵀ(j, i) = W[i·out + j].
-            with_data(w, |wv| {
-                matmul(&mut dx, rows, fan_in, fan_out, Operand { data: &g, rs: fan_out, cs: 1 }, Operand { data: wv, rs: 1, cs: fan_out });
-                Ok(())
-            })?;
+            with_data(w, |wv| matmul_in(self.bf16, &mut dx, rows, fan_in, fan_out, Operand { data: &g, rs: fan_out, cs: 1 }, Operand { data: wv, rs: 1, cs: fan_out }).map_err(candle_err))?;
             Some(Tensor::from_vec(dx, (rows, fan_in), dev)?)
         } else {
             None
@@ -67,10 +70,7 @@ impl CustomOp3 for LinearOp {
         let (dw, db) = if w.track_op() {
             let mut dw = vec![0.0f32; fan_in * fan_out];
             // dW = xᵀ·g: xᵀ(i, r) = x[r·in + i].
-            with_data(x, |xv| {
-                matmul(&mut dw, fan_in, fan_out, rows, Operand { data: xv, rs: 1, cs: fan_in }, Operand { data: &g, rs: fan_out, cs: 1 });
-                Ok(())
-            })?;
+            with_data(x, |xv| matmul_in(self.bf16, &mut dw, fan_in, fan_out, rows, Operand { data: xv, rs: 1, cs: fan_in }, Operand { data: &g, rs: fan_out, cs: 1 }).map_err(candle_err))?;
             let mut db = vec![0.0f32; fan_out];
             for row in g.chunks_exact(fan_out) {
                 for (d, v) in db.iter_mut().zip(row) {
@@ -104,7 +104,7 @@ mod tests {
             let w = Var::from_vec(ramp(i * o, 0.05), (i, o), dev)?;
             let b = Var::from_vec(ramp(o, 0.2), o, dev)?;
             let weights = Tensor::from_vec(ramp(r * o, 0.3), (r, o), dev)?;
-            let ours = x.as_tensor().apply_op3(w.as_tensor(), b.as_tensor(), LinearOp { relu })?;
+            let ours = x.as_tensor().apply_op3(w.as_tensor(), b.as_tensor(), LinearOp { relu, bf16: false })?;
             let mut theirs = x.as_tensor().matmul(w.as_tensor())?.broadcast_add(b.as_tensor())?;
             if relu {
                 theirs = theirs.relu()?;
@@ -121,6 +121,46 @@ mod tests {
         Ok(())
     }
 
+    /// With bf16 operands, values and gradients stay within what rounding both operands of each
+    /// product to bf16 implies, and differ from f32 (so the bf16 path ran). Rounding each operand
+    /// to bf16 (8 significant bits, unit roundoff u = 2⁻⁸) moves a term x·w by at most (2u + u²)
+    /// |x||w|; both sums add f32's accumulation error, k·2⁻²⁴ of Σ|x||w| each. So an entry of
+    /// the product of A [m×k] and B [k×n] moves by at most that factor times (|A|·|B|) there.
+    #[test]
+    fn bf16_stays_within_its_rounding_bound() -> candle_core::Result<()> {
+        if !crate::learning::blas::has_bf16() {
+            eprintln!("MKL's bf16 product is not loaded: bf16 layer check skipped");
+            return Ok(());
+        }
+        let dev = &Device::Cpu;
+        let (r, i, o) = (33, 70, 21);
+        let x = Var::from_vec(ramp(r * i, 0.113), (r, i), dev)?;
+        let w = Var::from_vec(ramp(i * o, 0.0517), (i, o), dev)?;
+        let b = Var::from_vec(ramp(o, 0.2), o, dev)?;
+        let g = Tensor::from_vec(ramp(r * o, 0.31), (r, o), dev)?;
+        let run = |bf16| -> candle_core::Result<(Tensor, candle_core::backprop::GradStore)> {
+            let y = x.as_tensor().apply_op3(w.as_tensor(), b.as_tensor(), LinearOp { relu: false, bf16 })?;
+            let grads = (&y * &g)?.sum_all()?.backward()?;
+            Ok((y, grads))
+        };
+        let ((y32, g32), (y16, g16)) = (run(false)?, run(true)?);
+        let u = 2f32.powi(-8);
+        let factor = |k: usize| 2.0 * u + u * u + 2.0 * k as f32 * 2f32.powi(-24) * (1.0 + u).powi(2);
+        let check = |what: &str, a: &Tensor, b: &Tensor, abs_product: Tensor, k: usize| -> candle_core::Result<()> {
+            let excess = ((a - b)?.abs()? - (abs_product * factor(k) as f64)?)?.flatten_all()?.max(0)?.to_scalar::<f32>()?;
+            let moved = (a - b)?.abs()?.flatten_all()?.max(0)?.to_scalar::<f32>()?;
+            assert!(excess <= 0.0, "{what}: beyond the bf16 rounding bound by {excess}");
+            assert!(moved > 0.0, "{what}: identical to f32, so bf16 was not used");
+            Ok(())
+        };
+        let (xa, wa, ga) = (x.as_tensor().abs()?, w.as_tensor().abs()?, g.abs()?);
+        check("y", &y16, &y32, xa.matmul(&wa)?, i)?;
+        let grad = |store: &candle_core::backprop::GradStore, v: &Var| store.get(v.as_tensor()).cloned().expect("grad");
+        check("dx", &grad(&g16, &x), &grad(&g32, &x), ga.matmul(&wa.t()?)?, o)?;
+        check("dW", &grad(&g16, &w), &grad(&g32, &w), xa.t()?.matmul(&ga)?, r)?;
+        Ok(())
+    }
+
     /// Detached weights get no gradient, data inputs get none either.
     #[test]
     fn skips_gradients_nobody_needs() -> candle_core::Result<()> {
@@ -128,7 +168,7 @@ mod tests {
         let x = Var::from_vec(ramp(6, 0.1), (2, 3), dev)?;
         let w = Var::from_vec(ramp(6, 0.1), (3, 2), dev)?;
         let b = Var::from_vec(vec![0.1f32, -0.1], 2, dev)?;
-        let y = x.as_tensor().apply_op3(&w.as_detached_tensor(), &b.as_detached_tensor(), LinearOp { relu: false })?;
+        let y = x.as_tensor().apply_op3(&w.as_detached_tensor(), &b.as_detached_tensor(), LinearOp { relu: false, bf16: false })?;
         let g = y.sum_all()?.backward()?;
         assert!(g.get(x.as_tensor()).is_some());
         assert!(g.get(w.as_tensor()).is_none() && g.get(b.as_tensor()).is_none());

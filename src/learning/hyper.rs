@@ -1,5 +1,6 @@
 //! Learner hyperparameters. Defaults are the paper's table (Stable-Baselines3's semantics); keys
 //! left unset (`null`) take the chosen algorithm's default when the config is resolved.
+use super::precision::Precision;
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize, clap::ValueEnum)]
@@ -56,6 +57,12 @@ pub struct LearnerConfig {
     /// encoder. Saves one encoder pass per update (a third of PFR's cost); EPR has no encoder,
     /// so there it changes nothing. false = Stable-Baselines3's order exactly.
     pub reuse_critic_features: bool,
+    /// "bf16": the large products (PFR's second convolution and dense layer) read bf16
+    /// operands, with f32 accumulation, master weights and Adam moments. Written into a run's
+    /// config only when bf16, so f32 runs (and sweep cell hashes) from before the option stay
+    /// valid. Refused where the CPU has no bf16 instructions (`precision::bf16_supported`).
+    #[serde(skip_serializing_if = "Precision::is_f32")]
+    pub precision: Precision,
 }
 
 impl Default for LearnerConfig {
@@ -79,6 +86,7 @@ impl Default for LearnerConfig {
             target_entropy: None,
             skip_terminal_targets: true,
             reuse_critic_features: true,
+            precision: Precision::F32,
         }
     }
 }

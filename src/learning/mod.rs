@@ -14,5 +14,6 @@ pub mod nets;
 pub mod noise;
 pub mod params;
 pub mod policy;
+pub mod precision;
 pub mod sac;
 pub mod td3;

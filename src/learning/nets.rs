@@ -4,6 +4,7 @@
 use super::conv::{self, Conv3x3};
 use super::fused::LinearOp;
 use super::params::ParamBuilder;
+use super::precision::Precision;
 use anyhow::Result;
 use candle_core::{D, Tensor};
 use serde::{Deserialize, Serialize};
@@ -48,17 +49,26 @@ impl Linear {
     }
 
     pub fn forward(&self, p: &[Tensor], x: &Tensor) -> Result<Tensor> {
-        self.apply(p, x, false)
+        self.apply(p, x, false, Precision::F32)
     }
 
-    /// This layer's weights as a 3×3 convolution's, one fused node (see `conv`).
-    pub fn conv(&self, p: &[Tensor], x: &Tensor, op: Conv3x3) -> Result<Tensor> {
-        Ok(x.contiguous()?.apply_op3(&p[self.w].contiguous()?, &p[self.b].contiguous()?, op)?)
+    /// This layer's weights as a 3×3 convolution's, one fused node (see `conv`); its products
+    /// in bf16 when `precision` says so for their size.
+    pub fn conv(&self, p: &[Tensor], x: &Tensor, op: Conv3x3, precision: Precision) -> Result<Tensor> {
+        let w = p[self.w].contiguous()?;
+        let (k, o) = w.dims2()?;
+        let pixels = x.dim(0)? * conv::out_side(op.h) * conv::out_side(op.w);
+        let op = Conv3x3 { bf16: precision.bf16_for(2 * pixels * k * o), ..op };
+        Ok(x.contiguous()?.apply_op3(&w, &p[self.b].contiguous()?, op)?)
     }
 
-    /// act(x·W + b) as one fused node (see `fused`).
-    pub fn apply(&self, p: &[Tensor], x: &Tensor, relu: bool) -> Result<Tensor> {
-        Ok(x.contiguous()?.apply_op3(&p[self.w].contiguous()?, &p[self.b].contiguous()?, LinearOp { relu })?)
+    /// act(x·W + b) as one fused node (see `fused`); its products in bf16 when `precision` says
+    /// so for their size.
+    pub fn apply(&self, p: &[Tensor], x: &Tensor, relu: bool, precision: Precision) -> Result<Tensor> {
+        let w = p[self.w].contiguous()?;
+        let (fan_in, fan_out) = w.dims2()?;
+        let bf16 = precision.bf16_for(2 * x.dim(0)? * fan_in * fan_out);
+        Ok(x.contiguous()?.apply_op3(&w, &p[self.b].contiguous()?, LinearOp { relu, bf16 })?)
     }
 }
 
@@ -67,18 +77,19 @@ impl Linear {
 pub struct Mlp {
     layers: Vec<Linear>,
     relu_out: bool,
+    precision: Precision,
 }
 
 impl Mlp {
-    pub fn new(pb: &mut ParamBuilder, name: &str, sizes: &[usize], relu_out: bool) -> Result<Self> {
+    pub fn new(pb: &mut ParamBuilder, name: &str, sizes: &[usize], relu_out: bool, precision: Precision) -> Result<Self> {
         let layers = sizes.windows(2).enumerate().map(|(i, w)| Linear::new(pb, &format!("{name}.{i}"), w[0], w[1])).collect::<Result<_>>()?;
-        Ok(Self { layers, relu_out })
+        Ok(Self { layers, relu_out, precision })
     }
 
     pub fn forward(&self, p: &[Tensor], x: &Tensor) -> Result<Tensor> {
         let mut h = x.clone();
         for (i, layer) in self.layers.iter().enumerate() {
-            h = layer.apply(p, &h, self.relu_out || i + 1 < self.layers.len())?;
+            h = layer.apply(p, &h, self.relu_out || i + 1 < self.layers.len(), self.precision)?;
         }
         Ok(h)
     }
@@ -87,11 +98,11 @@ impl Mlp {
 #[derive(Debug, Clone)]
 pub enum Encoder {
     Flat { dim: usize },
-    Cnn { side: usize, extra: usize, conv1: Linear, conv2: Linear, dense: Linear },
+    Cnn { side: usize, extra: usize, conv1: Linear, conv2: Linear, dense: Linear, precision: Precision },
 }
 
 impl Encoder {
-    pub fn new(pb: &mut ParamBuilder, input: InputSpec) -> Result<Self> {
+    pub fn new(pb: &mut ParamBuilder, input: InputSpec, precision: Precision) -> Result<Self> {
         Ok(match input {
             InputSpec::Flat { dim } => Encoder::Flat { dim },
             InputSpec::Grid { side, extra } => {
@@ -102,6 +113,7 @@ impl Encoder {
                     conv1: Linear::new(pb, "encoder.conv1", conv::K * conv::K, CONV1)?,
                     conv2: Linear::new(pb, "encoder.conv2", conv::K * conv::K * CONV1, CONV2)?,
                     dense: Linear::new(pb, "encoder.dense", s2 * s2 * CONV2, CNN_FEATURES)?,
+                    precision,
                 }
             }
         })
@@ -119,13 +131,13 @@ impl Encoder {
     pub fn forward(&self, p: &[Tensor], obs: &Tensor) -> Result<Tensor> {
         match self {
             Encoder::Flat { .. } => Ok(obs.clone()),
-            Encoder::Cnn { side, extra, conv1, conv2, dense } => {
+            Encoder::Cnn { side, extra, conv1, conv2, dense, precision } => {
                 let s1 = conv::out_side(*side);
                 let threads = super::blas::threads();
                 let grid = obs.narrow(1, 0, side * side)?.contiguous()?.detach();
-                let h1 = conv1.conv(p, &grid, Conv3x3 { h: *side, w: *side, c: 1, relu: true, threads })?;
-                let h2 = conv2.conv(p, &h1, Conv3x3 { h: s1, w: s1, c: CONV1, relu: true, threads })?;
-                let f = dense.apply(p, &h2, true)?;
+                let h1 = conv1.conv(p, &grid, Conv3x3 { h: *side, w: *side, c: 1, relu: true, threads, bf16: false }, *precision)?;
+                let h2 = conv2.conv(p, &h1, Conv3x3 { h: s1, w: s1, c: CONV1, relu: true, threads, bf16: false }, *precision)?;
+                let f = dense.apply(p, &h2, true, *precision)?;
                 Ok(Tensor::cat(&[&f, &obs.narrow(1, side * side, *extra)?], 1)?)
             }
         }
@@ -142,11 +154,11 @@ pub struct ActorNet {
 }
 
 impl ActorNet {
-    pub fn new(pb: &mut ParamBuilder, input: InputSpec, hidden: &[usize], act_dim: usize, gaussian: bool) -> Result<Self> {
-        let encoder = Encoder::new(pb, input)?;
+    pub fn new(pb: &mut ParamBuilder, input: InputSpec, hidden: &[usize], act_dim: usize, gaussian: bool, precision: Precision) -> Result<Self> {
+        let encoder = Encoder::new(pb, input, precision)?;
         let mut sizes = vec![encoder.out_dim()];
         sizes.extend_from_slice(hidden);
-        let trunk = Mlp::new(pb, "latent_pi", &sizes, true)?;
+        let trunk = Mlp::new(pb, "latent_pi", &sizes, true, precision)?;
         let last = *sizes.last().unwrap_or(&encoder.out_dim());
         let mu = Linear::new(pb, "mu", last, act_dim)?;
         let log_std = if gaussian { Some(Linear::new(pb, "log_std", last, act_dim)?) } else { None };
@@ -166,6 +178,16 @@ impl ActorNet {
     pub fn is_gaussian(&self) -> bool {
         self.log_std.is_some()
     }
+
+    /// The same network with every product in f32 (what workers and evaluation act with).
+    pub fn in_f32(&self) -> Self {
+        let mut net = self.clone();
+        net.trunk.precision = Precision::F32;
+        if let Encoder::Cnn { precision, .. } = &mut net.encoder {
+            *precision = Precision::F32;
+        }
+        net
+    }
 }
 
 /// Stable-Baselines3's clamp of the SAC actor's log-std.
@@ -180,12 +202,12 @@ pub struct CriticNet {
 }
 
 impl CriticNet {
-    pub fn new(pb: &mut ParamBuilder, input: InputSpec, hidden: &[usize], act_dim: usize, n_heads: usize) -> Result<Self> {
-        let encoder = Encoder::new(pb, input)?;
+    pub fn new(pb: &mut ParamBuilder, input: InputSpec, hidden: &[usize], act_dim: usize, n_heads: usize, precision: Precision) -> Result<Self> {
+        let encoder = Encoder::new(pb, input, precision)?;
         let mut sizes = vec![encoder.out_dim() + act_dim];
         sizes.extend_from_slice(hidden);
         sizes.push(1);
-        let heads = (0..n_heads).map(|i| Mlp::new(pb, &format!("qf{i}"), &sizes, false)).collect::<Result<_>>()?;
+        let heads = (0..n_heads).map(|i| Mlp::new(pb, &format!("qf{i}"), &sizes, false, precision)).collect::<Result<_>>()?;
         Ok(Self { encoder, heads })
     }
 

@@ -6,6 +6,7 @@ use crate::learning::agent::{Agent, NetSpec};
 use crate::learning::nets::{ActorNet, CriticNet};
 use crate::learning::params::ParamBuilder;
 use crate::learning::policy::{Critic, Policy};
+use crate::learning::precision::Precision;
 use anyhow::{Context, Result, bail};
 use candle_core::{Device, Tensor};
 use rand::SeedableRng;
@@ -67,7 +68,7 @@ pub fn load_critic(critic: &Path, checkpoint: &Path, expected: &NetSpec) -> Resu
     let map = if from_checkpoint { load_tensors(checkpoint, "checkpoint")? } else { load_checked(critic, "critic", expected)? };
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     let mut pb = ParamBuilder::new("critic", &mut rng);
-    let net = CriticNet::new(&mut pb, expected.input, &expected.hidden, expected.act_dim, expected.n_critics)?;
+    let net = CriticNet::new(&mut pb, expected.input, &expected.hidden, expected.act_dim, expected.n_critics, Precision::F32)?;
     let fresh = pb.build()?;
     let params = fresh.take_like(&map, "")?;
     if from_checkpoint {
@@ -84,7 +85,7 @@ pub fn load_policy(path: &Path, expected: &NetSpec) -> Result<Policy> {
     // Build the actor's structure (its initial values are discarded), then take the saved weights.
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     let mut pb = ParamBuilder::new("actor", &mut rng);
-    let actor = ActorNet::new(&mut pb, expected.input, &expected.hidden, expected.act_dim, expected.algo == crate::learning::hyper::Algo::Sac)?;
+    let actor = ActorNet::new(&mut pb, expected.input, &expected.hidden, expected.act_dim, expected.algo == crate::learning::hyper::Algo::Sac, Precision::F32)?;
     let fresh = pb.build()?;
     let params = fresh.take_like(&map, "")?;
     Ok(Policy { actor, params, version: 0 })

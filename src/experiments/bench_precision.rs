@@ -1,0 +1,192 @@
+//! bf16 against f32 on the same batches: an f32 learner, a bf16 learner that starts every
+//! update from the f32 learner's exact state (the error of one update alone), and a bf16 learner
+//! that keeps its own weights from the same start (the drift a run accumulates). The batches
+//! come from a buffer of real throws at training scenes, uniform actions.
+use crate::config::Config;
+use crate::learning::agent::{Agent, UpdateStats};
+use crate::learning::buffer::{ReplayBuffer, Transition};
+use crate::learning::nets::InputSpec;
+use crate::learning::precision::Precision;
+use crate::pipeline::settings::{Obstacles, Repr};
+use crate::pipeline::task::{Task, ThrowTask};
+use crate::pipeline::trainer::train_scene_seed;
+use crate::task::objects::ObjectKind;
+use anyhow::{Context, Result};
+use rand::{Rng, SeedableRng};
+use serde::Serialize;
+
+/// One update of the three learners.
+#[derive(Debug, Clone, Serialize)]
+pub struct PrecisionRow {
+    pub update: u64,
+    pub critic_loss_f32: f64,
+    pub critic_loss_bf16_same: f64,
+    pub critic_loss_bf16_own: f64,
+    pub actor_loss_f32: f64,
+    pub actor_loss_bf16_same: f64,
+    pub actor_loss_bf16_own: f64,
+    pub critic_grad_norm_f32: f64,
+    pub critic_grad_norm_bf16_same: f64,
+    pub critic_grad_norm_bf16_own: f64,
+    pub actor_grad_norm_f32: f64,
+    pub actor_grad_norm_bf16_same: f64,
+    pub actor_grad_norm_bf16_own: f64,
+}
+
+/// Relative differences |bf16 − f32| / |f32| of one quantity over the updates.
+#[derive(Debug, Clone, Serialize)]
+pub struct RelativeDifference {
+    pub quantity: String,
+    pub median: f64,
+    pub p95: f64,
+    pub max: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct PrecisionSummary {
+    pub algo: &'static str,
+    pub input: InputSpec,
+    pub batch_size: usize,
+    pub updates: u64,
+    pub transitions: usize,
+    /// The CPU's bf16 instructions; empty where MKL emulates bf16 (same rounding, no speed).
+    pub cpu_bf16_instructions: Vec<&'static str>,
+    /// Each learner's seconds for all its updates.
+    pub seconds_f32: f64,
+    pub seconds_bf16_same: f64,
+    pub seconds_bf16_own: f64,
+    pub same_weights: Vec<RelativeDifference>,
+    pub own_weights: Vec<RelativeDifference>,
+}
+
+/// A buffer of `n` real throws (training scenes of `seed`, uniform actions).
+fn real_throws(cfg: &Config, repr: Repr, obstacles: Obstacles, object: ObjectKind, n: usize, seed: u64) -> Result<ReplayBuffer> {
+    let mut task = ThrowTask::new(cfg, repr, object, obstacles)?;
+    let mut buffer = ReplayBuffer::new(n, task.input().dim(), 4)?;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0xb16);
+    let mut obs = Vec::new();
+    for i in 0..n as u64 {
+        task.reset(train_scene_seed(seed, i), &mut obs)?;
+        let act: Vec<f32> = (0..4).map(|_| rng.gen_range(-1.0..1.0)).collect();
+        let step = task.step(&act)?;
+        buffer.push(&Transition { obs: &obs, act: &act, reward: step.reward as f32, next_obs: &obs, done: true })?;
+    }
+    Ok(buffer)
+}
+
+/// The per-update rows as CSV (replaced whole, never half-written).
+pub fn write_rows(rows: &[PrecisionRow], path: &std::path::Path) -> Result<()> {
+    crate::pipeline::atomic_file::replace_atomically(path, |tmp| {
+        let mut w = csv::Writer::from_path(tmp)?;
+        for r in rows {
+            w.serialize(r)?;
+        }
+        w.flush()?;
+        Ok(())
+    })
+}
+
+/// The L2 norm over every gradient the optimizer last stepped on.
+fn grad_norm(grads: Option<&std::collections::HashMap<String, Vec<f32>>>) -> f64 {
+    grads.map_or(f64::NAN, |g| g.values().flatten().map(|&v| (v as f64) * (v as f64)).sum::<f64>().sqrt())
+}
+
+struct Measured {
+    stats: UpdateStats,
+    critic_norm: f64,
+    actor_norm: f64,
+}
+
+fn step(agent: &mut Agent, batch: &crate::learning::buffer::Batch, seconds: &mut f64) -> Result<Measured> {
+    let t = std::time::Instant::now();
+    let stats = agent.update(batch)?;
+    *seconds += t.elapsed().as_secs_f64();
+    Ok(Measured { stats, critic_norm: grad_norm(agent.critic_opt.last_grads.as_ref()), actor_norm: grad_norm(agent.actor_opt.last_grads.as_ref()) })
+}
+
+fn learner(cfg: &Config, input: InputSpec, precision: Precision, seed: u64) -> Result<Agent> {
+    let mut hp = cfg.learner.clone();
+    hp.precision = precision;
+    let mut agent = Agent::new(&hp, input, 4, seed)?;
+    agent.critic_opt.last_grads = Some(Default::default());
+    agent.actor_opt.last_grads = Some(Default::default());
+    Ok(agent)
+}
+
+fn relative(quantity: &str, pairs: impl Iterator<Item = (f64, f64)>) -> RelativeDifference {
+    let mut d: Vec<f64> = pairs.filter(|(a, _)| a.is_finite() && *a != 0.0).map(|(a, b)| (b - a).abs() / a.abs()).collect();
+    d.sort_by(f64::total_cmp);
+    let at = |q: f64| d.get(((d.len().max(1) - 1) as f64 * q).round() as usize).copied().unwrap_or(f64::NAN);
+    RelativeDifference { quantity: quantity.into(), median: at(0.5), p95: at(0.95), max: d.last().copied().unwrap_or(f64::NAN) }
+}
+
+/// `updates` updates of the three learners on the same batches of a `transitions`-throw buffer.
+#[allow(clippy::too_many_arguments)]
+pub fn compare_precisions(cfg: &Config, repr: Repr, obstacles: Obstacles, object: ObjectKind, updates: u64, transitions: usize, seed: u64) -> Result<(Vec<PrecisionRow>, PrecisionSummary)> {
+    crate::learning::blas::bf16_kernel().context("bench precision")?;
+    let input = crate::pipeline::task::input_spec(cfg, repr, obstacles)?;
+    let buffer = real_throws(cfg, repr, obstacles, object, transitions, seed)?;
+    crate::learning::denormals::flush_denormals_on_this_thread();
+    let mut f32_agent = learner(cfg, input, Precision::F32, seed)?;
+    let mut same = learner(cfg, input, Precision::Bf16, seed)?;
+    let mut own = learner(cfg, input, Precision::Bf16, seed)?;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0xba7c);
+    let batch_size = cfg.learner.batch_size();
+    let (mut s32, mut s_same, mut s_own) = (0.0, 0.0, 0.0);
+    let mut rows = Vec::new();
+    for update in 1..=updates {
+        let batch = buffer.sample(batch_size, &mut rng)?;
+        same.load_state(&f32_agent.state_tensors()?)?;
+        let b_same = step(&mut same, &batch, &mut s_same)?;
+        let b_own = step(&mut own, &batch, &mut s_own)?;
+        let f = step(&mut f32_agent, &batch, &mut s32)?;
+        let actor = |m: &Measured| m.stats.actor_loss.unwrap_or(f64::NAN);
+        rows.push(PrecisionRow {
+            update,
+            critic_loss_f32: f.stats.critic_loss,
+            critic_loss_bf16_same: b_same.stats.critic_loss,
+            critic_loss_bf16_own: b_own.stats.critic_loss,
+            actor_loss_f32: actor(&f),
+            actor_loss_bf16_same: actor(&b_same),
+            actor_loss_bf16_own: actor(&b_own),
+            critic_grad_norm_f32: f.critic_norm,
+            critic_grad_norm_bf16_same: b_same.critic_norm,
+            critic_grad_norm_bf16_own: b_own.critic_norm,
+            actor_grad_norm_f32: f.actor_norm,
+            actor_grad_norm_bf16_same: b_same.actor_norm,
+            actor_grad_norm_bf16_own: b_own.actor_norm,
+        });
+    }
+    type Pick = fn(&PrecisionRow) -> (f64, f64, f64);
+    let quantities: [(&str, Pick); 4] = [
+        ("critic_loss", |r| (r.critic_loss_f32, r.critic_loss_bf16_same, r.critic_loss_bf16_own)),
+        ("actor_loss", |r| (r.actor_loss_f32, r.actor_loss_bf16_same, r.actor_loss_bf16_own)),
+        ("critic_grad_norm", |r| (r.critic_grad_norm_f32, r.critic_grad_norm_bf16_same, r.critic_grad_norm_bf16_own)),
+        ("actor_grad_norm", |r| (r.actor_grad_norm_f32, r.actor_grad_norm_bf16_same, r.actor_grad_norm_bf16_own)),
+    ];
+    let summary = PrecisionSummary {
+        algo: cfg.learner.algo.name(),
+        input,
+        batch_size,
+        updates,
+        transitions,
+        cpu_bf16_instructions: crate::learning::precision::cpu_bf16_instructions(),
+        seconds_f32: s32,
+        seconds_bf16_same: s_same,
+        seconds_bf16_own: s_own,
+        same_weights: quantities.iter().map(|(q, pick)| relative(q, rows.iter().map(|r| (pick(r).0, pick(r).1)))).collect(),
+        own_weights: quantities.iter().map(|(q, pick)| relative(q, rows.iter().map(|r| (pick(r).0, pick(r).2)))).collect(),
+    };
+    Ok((rows, summary))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn relative_differences_ignore_zero_references() {
+        let r = relative("x", [(1.0, 1.1), (2.0, 2.0), (0.0, 5.0), (-4.0, -3.0)].into_iter());
+        assert!((r.max - 0.25).abs() < 1e-12 && (r.median - 0.1).abs() < 1e-12, "{r:?}");
+    }
+}
