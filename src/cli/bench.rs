@@ -233,7 +233,7 @@ pub fn run(cfg: Config, what: What) -> Result<()> {
                 return print_json(&r);
             }
             let cpu = if r.cpu_bf16_instructions.is_empty() { "no bf16 instructions, so MKL emulates them: same rounding, no speed".to_string() } else { r.cpu_bf16_instructions.join(", ") };
-            say!("{} {:?} batch {}, {} updates on {} real throws ({cpu}); f32 {:.1} s, bf16 {:.1} s", r.algo, r.input, r.batch_size, r.updates, r.transitions, r.seconds_f32, r.seconds_bf16_own)?;
+            say!("{} {:?} batch {}, {} updates on {} real throws ({cpu})", r.algo, r.input, r.batch_size, r.updates, r.transitions)?;
             for (label, diffs) in [("from f32's state each update", &r.same_weights), ("along bf16's own weights", &r.own_weights)] {
                 say!("  |bf16 − f32| / |f32|, {label} (median / p95 / max):")?;
                 for d in diffs {

@@ -51,10 +51,6 @@ pub struct PrecisionSummary {
     pub transitions: usize,
     /// The CPU's bf16 instructions; empty where MKL emulates bf16 (same rounding, no speed).
     pub cpu_bf16_instructions: Vec<&'static str>,
-    /// Each learner's seconds for all its updates.
-    pub seconds_f32: f64,
-    pub seconds_bf16_same: f64,
-    pub seconds_bf16_own: f64,
     pub same_weights: Vec<RelativeDifference>,
     pub own_weights: Vec<RelativeDifference>,
 }
@@ -97,10 +93,9 @@ struct Measured {
     actor_norm: f64,
 }
 
-fn step(agent: &mut Agent, batch: &crate::learning::buffer::Batch, seconds: &mut f64) -> Result<Measured> {
-    let t = std::time::Instant::now();
+/// One update, with the gradient norms it stepped on (numerics only: speed is `bench learner`'s).
+fn step(agent: &mut Agent, batch: &crate::learning::buffer::Batch) -> Result<Measured> {
     let stats = agent.update(batch)?;
-    *seconds += t.elapsed().as_secs_f64();
     Ok(Measured { stats, critic_norm: grad_norm(agent.critic_opt.last_grads.as_ref()), actor_norm: grad_norm(agent.actor_opt.last_grads.as_ref()) })
 }
 
@@ -132,14 +127,13 @@ pub fn compare_precisions(cfg: &Config, repr: Repr, obstacles: Obstacles, object
     let mut own = learner(cfg, input, Precision::Bf16, seed)?;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0xba7c);
     let batch_size = cfg.learner.batch_size();
-    let (mut s32, mut s_same, mut s_own) = (0.0, 0.0, 0.0);
     let mut rows = Vec::new();
     for update in 1..=updates {
         let batch = buffer.sample(batch_size, &mut rng)?;
         same.load_state(&f32_agent.state_tensors()?)?;
-        let b_same = step(&mut same, &batch, &mut s_same)?;
-        let b_own = step(&mut own, &batch, &mut s_own)?;
-        let f = step(&mut f32_agent, &batch, &mut s32)?;
+        let b_same = step(&mut same, &batch)?;
+        let b_own = step(&mut own, &batch)?;
+        let f = step(&mut f32_agent, &batch)?;
         let actor = |m: &Measured| m.stats.actor_loss.unwrap_or(f64::NAN);
         rows.push(PrecisionRow {
             update,
@@ -171,9 +165,6 @@ pub fn compare_precisions(cfg: &Config, repr: Repr, obstacles: Obstacles, object
         updates,
         transitions,
         cpu_bf16_instructions: crate::learning::precision::cpu_bf16_instructions(),
-        seconds_f32: s32,
-        seconds_bf16_same: s_same,
-        seconds_bf16_own: s_own,
         same_weights: quantities.iter().map(|(q, pick)| relative(q, rows.iter().map(|r| (pick(r).0, pick(r).1)))).collect(),
         own_weights: quantities.iter().map(|(q, pick)| relative(q, rows.iter().map(|r| (pick(r).0, pick(r).2)))).collect(),
     };
