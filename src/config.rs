@@ -231,9 +231,7 @@ impl Config {
 
     pub fn validate(&self) -> Result<()> {
         self.learner.validate()?;
-        if !self.learner.precision.is_f32() {
-            crate::learning::precision::bf16_supported()?;
-        }
+        crate::learning::precision::check(self.learner.precision)?;
         self.demo.release.validate()?;
         self.train.validate()?;
         if self.pfr.grid < MIN_GRID {

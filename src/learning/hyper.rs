@@ -58,9 +58,10 @@ pub struct LearnerConfig {
     /// so there it changes nothing. false = Stable-Baselines3's order exactly.
     pub reuse_critic_features: bool,
     /// "bf16": the large products (PFR's second convolution and dense layer) read bf16
-    /// operands, with f32 accumulation, master weights and Adam moments. Written into a run's
-    /// config only when bf16, so f32 runs (and sweep cell hashes) from before the option stay
-    /// valid. Refused where the CPU has no bf16 instructions (`precision::bf16_supported`).
+    /// operands, with f32 accumulation, master weights and Adam moments; refused where the CPU
+    /// has no bf16 instructions ("bf16_emulated" runs the same rounding there, slowly; see
+    /// `precision::check`). Written into a run's config only when not f32, so f32 runs (and
+    /// sweep cell hashes) from before the option stay valid.
     #[serde(skip_serializing_if = "Precision::is_f32")]
     pub precision: Precision,
 }

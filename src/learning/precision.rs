@@ -10,6 +10,11 @@ pub enum Precision {
     #[default]
     F32,
     Bf16,
+    /// bf16's rounding on a CPU without bf16 instructions (MKL converts the operands itself):
+    /// slower than f32, for checking what bf16 does to learning where no such CPU is at hand.
+    #[serde(rename = "bf16_emulated")]
+    #[value(name = "bf16_emulated")]
+    Bf16Emulated,
 }
 
 impl Precision {
@@ -21,12 +26,13 @@ impl Precision {
         match self {
             Precision::F32 => "f32",
             Precision::Bf16 => "bf16",
+            Precision::Bf16Emulated => "bf16_emulated",
         }
     }
 
     /// Whether a layer whose forward product takes `flops` runs from bf16 operands.
     pub fn bf16_for(self, flops: usize) -> bool {
-        self == Precision::Bf16 && flops >= BF16_MIN_FLOPS
+        self != Precision::F32 && flops >= BF16_MIN_FLOPS
     }
 }
 
@@ -59,11 +65,21 @@ pub fn cpu_bf16_instructions() -> Vec<&'static str> {
 /// Ok where bf16 training can pay: MKL's bf16 product is loaded and the CPU has bf16
 /// instructions (without them MKL converts to f32 itself, slower than f32 from the start).
 pub fn bf16_supported() -> anyhow::Result<()> {
-    if !super::blas::has_bf16() {
-        anyhow::bail!("learner.precision \"bf16\" needs MKL's bf16 product (cblas_gemm_bf16bf16f32), which is not loaded: run scripts/setup_mkl.sh, or use \"f32\"");
+    check(Precision::Bf16)
+}
+
+/// Whether `precision` can run here: f32 always; either bf16 needs MKL's bf16 product, and
+/// "bf16" a CPU with bf16 instructions too.
+pub fn check(precision: Precision) -> anyhow::Result<()> {
+    if precision == Precision::F32 {
+        return Ok(());
     }
-    if cpu_bf16_instructions().is_empty() {
-        anyhow::bail!("learner.precision \"bf16\" is refused on this CPU: it has neither AMX-BF16 nor AVX512-BF16 instructions, so MKL would emulate bf16 more slowly than f32; use \"f32\"");
+    let name = precision.name();
+    if !super::blas::has_bf16() {
+        anyhow::bail!("learner.precision \"{name}\" needs MKL's bf16 product (cblas_gemm_bf16bf16f32), which is not loaded: run scripts/setup_mkl.sh, or use \"f32\"");
+    }
+    if precision == Precision::Bf16 && cpu_bf16_instructions().is_empty() {
+        anyhow::bail!("learner.precision \"bf16\" is refused on this CPU: it has neither AMX-BF16 nor AVX512-BF16 instructions, so MKL would emulate bf16 more slowly than f32; use \"f32\" (or \"bf16_emulated\" to study bf16's rounding, slowly)");
     }
     Ok(())
 }
@@ -75,7 +91,16 @@ mod tests {
     #[test]
     fn only_large_products_use_bf16() {
         assert!(!Precision::F32.bf16_for(usize::MAX));
-        assert!(Precision::Bf16.bf16_for(BF16_MIN_FLOPS) && !Precision::Bf16.bf16_for(BF16_MIN_FLOPS - 1));
+        for p in [Precision::Bf16, Precision::Bf16Emulated] {
+            assert!(p.bf16_for(BF16_MIN_FLOPS) && !p.bf16_for(BF16_MIN_FLOPS - 1));
+        }
+    }
+
+    /// Emulated bf16 needs only MKL's bf16 product.
+    #[test]
+    fn emulated_bf16_needs_only_mkl() {
+        assert_eq!(check(Precision::Bf16Emulated).is_ok(), super::super::blas::has_bf16());
+        assert!(check(Precision::F32).is_ok());
     }
 
     /// The refusal follows from what this machine has, and names the reason.
