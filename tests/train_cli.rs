@@ -224,9 +224,11 @@ fn bench_precision_compares_bf16_with_f32() {
         return assert_fails_naming(&args, "bf16 products need MKL");
     }
     let v: serde_json::Value = serde_json::from_str(&ok(&args)).unwrap();
-    for d in v["same_weights"].as_array().unwrap().iter().chain(v["own_weights"].as_array().unwrap()) {
-        let max = d["max"].as_f64().unwrap();
-        assert!(max > 0.0 && max < 0.05, "{}: {max}", d["quantity"]);
+    for (key, moved) in [("same_weights", true), ("own_weights", true), ("f32_nudged", false)] {
+        for d in v[key].as_array().unwrap() {
+            let max = d["max"].as_f64().unwrap();
+            assert!(max < 0.05 && (max > 0.0 || !moved), "{key} {}: {max}", d["quantity"]);
+        }
     }
     assert_eq!(v["updates"], 3);
 }

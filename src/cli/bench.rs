@@ -234,8 +234,8 @@ pub fn run(cfg: Config, what: What) -> Result<()> {
             }
             let cpu = if r.cpu_bf16_instructions.is_empty() { "no bf16 instructions, so MKL emulates them: same rounding, no speed".to_string() } else { r.cpu_bf16_instructions.join(", ") };
             say!("{} {:?} batch {}, {} updates on {} real throws ({cpu})", r.algo, r.input, r.batch_size, r.updates, r.transitions)?;
-            for (label, diffs) in [("from f32's state each update", &r.same_weights), ("along bf16's own weights", &r.own_weights)] {
-                say!("  |bf16 − f32| / |f32|, {label} (median / p95 / max):")?;
+            for (label, diffs) in [("bf16, from f32's state each update", &r.same_weights), ("bf16, along its own weights", &r.own_weights), ("f32 from a start one ulp away", &r.f32_nudged)] {
+                say!("  |x − f32| / |f32|, x = {label} (median / p95 / max):")?;
                 for d in diffs {
                     say!("    {:<17} {:.2e} / {:.2e} / {:.2e}", d.quantity, d.median, d.p95, d.max)?;
                 }

@@ -1,7 +1,9 @@
 //! bf16 against f32 on the same batches: an f32 learner, a bf16 learner that starts every
 //! update from the f32 learner's exact state (the error of one update alone), and a bf16 learner
-//! that keeps its own weights from the same start (the drift a run accumulates). The batches
-//! come from a buffer of real throws at training scenes, uniform actions.
+//! that keeps its own weights from the same start (the drift a run accumulates). For scale, an
+//! f32 learner whose start differs by one unit in the last place of every weight: how far any
+//! perturbation that small drifts over the same updates. The batches come from a buffer of real
+//! throws at training scenes, uniform actions.
 use crate::config::Config;
 use crate::learning::agent::{Agent, UpdateStats};
 use crate::learning::buffer::{ReplayBuffer, Transition};
@@ -31,6 +33,10 @@ pub struct PrecisionRow {
     pub actor_grad_norm_f32: f64,
     pub actor_grad_norm_bf16_same: f64,
     pub actor_grad_norm_bf16_own: f64,
+    pub critic_loss_f32_nudged: f64,
+    pub actor_loss_f32_nudged: f64,
+    pub critic_grad_norm_f32_nudged: f64,
+    pub actor_grad_norm_f32_nudged: f64,
 }
 
 /// Relative differences |bf16 − f32| / |f32| of one quantity over the updates.
@@ -53,6 +59,8 @@ pub struct PrecisionSummary {
     pub cpu_bf16_instructions: Vec<&'static str>,
     pub same_weights: Vec<RelativeDifference>,
     pub own_weights: Vec<RelativeDifference>,
+    /// f32 from a start one ulp away, against f32: the drift of the smallest perturbation.
+    pub f32_nudged: Vec<RelativeDifference>,
 }
 
 /// A buffer of `n` real throws (training scenes of `seed`, uniform actions).
@@ -108,6 +116,14 @@ fn learner(cfg: &Config, input: InputSpec, precision: Precision, seed: u64) -> R
     Ok(agent)
 }
 
+/// Moves every actor and critic weight by one unit in its last place.
+fn nudge(agent: &Agent) -> Result<()> {
+    for var in agent.actor_p.vars.iter().chain(&agent.critic_p.vars) {
+        crate::learning::inplace::rewrite(var.as_tensor(), |w| w.iter_mut().for_each(|v| *v = f32::from_bits(v.to_bits() + 1)))?;
+    }
+    Ok(())
+}
+
 fn relative(quantity: &str, pairs: impl Iterator<Item = (f64, f64)>) -> RelativeDifference {
     let mut d: Vec<f64> = pairs.filter(|(a, _)| a.is_finite() && *a != 0.0).map(|(a, b)| (b - a).abs() / a.abs()).collect();
     d.sort_by(f64::total_cmp);
@@ -125,6 +141,8 @@ pub fn compare_precisions(cfg: &Config, repr: Repr, obstacles: Obstacles, object
     let mut f32_agent = learner(cfg, input, Precision::F32, seed)?;
     let mut same = learner(cfg, input, Precision::Bf16, seed)?;
     let mut own = learner(cfg, input, Precision::Bf16, seed)?;
+    let mut nudged = learner(cfg, input, Precision::F32, seed)?;
+    nudge(&nudged)?;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0xba7c);
     let batch_size = cfg.learner.batch_size();
     let mut rows = Vec::new();
@@ -134,6 +152,7 @@ pub fn compare_precisions(cfg: &Config, repr: Repr, obstacles: Obstacles, object
         let b_same = step(&mut same, &batch)?;
         let b_own = step(&mut own, &batch)?;
         let f = step(&mut f32_agent, &batch)?;
+        let n = step(&mut nudged, &batch)?;
         let actor = |m: &Measured| m.stats.actor_loss.unwrap_or(f64::NAN);
         rows.push(PrecisionRow {
             update,
@@ -149,15 +168,20 @@ pub fn compare_precisions(cfg: &Config, repr: Repr, obstacles: Obstacles, object
             actor_grad_norm_f32: f.actor_norm,
             actor_grad_norm_bf16_same: b_same.actor_norm,
             actor_grad_norm_bf16_own: b_own.actor_norm,
+            critic_loss_f32_nudged: n.stats.critic_loss,
+            actor_loss_f32_nudged: actor(&n),
+            critic_grad_norm_f32_nudged: n.critic_norm,
+            actor_grad_norm_f32_nudged: n.actor_norm,
         });
     }
-    type Pick = fn(&PrecisionRow) -> (f64, f64, f64);
+    type Pick = fn(&PrecisionRow) -> [f64; 4];
     let quantities: [(&str, Pick); 4] = [
-        ("critic_loss", |r| (r.critic_loss_f32, r.critic_loss_bf16_same, r.critic_loss_bf16_own)),
-        ("actor_loss", |r| (r.actor_loss_f32, r.actor_loss_bf16_same, r.actor_loss_bf16_own)),
-        ("critic_grad_norm", |r| (r.critic_grad_norm_f32, r.critic_grad_norm_bf16_same, r.critic_grad_norm_bf16_own)),
-        ("actor_grad_norm", |r| (r.actor_grad_norm_f32, r.actor_grad_norm_bf16_same, r.actor_grad_norm_bf16_own)),
+        ("critic_loss", |r| [r.critic_loss_f32, r.critic_loss_bf16_same, r.critic_loss_bf16_own, r.critic_loss_f32_nudged]),
+        ("actor_loss", |r| [r.actor_loss_f32, r.actor_loss_bf16_same, r.actor_loss_bf16_own, r.actor_loss_f32_nudged]),
+        ("critic_grad_norm", |r| [r.critic_grad_norm_f32, r.critic_grad_norm_bf16_same, r.critic_grad_norm_bf16_own, r.critic_grad_norm_f32_nudged]),
+        ("actor_grad_norm", |r| [r.actor_grad_norm_f32, r.actor_grad_norm_bf16_same, r.actor_grad_norm_bf16_own, r.actor_grad_norm_f32_nudged]),
     ];
+    let against = |i: usize| -> Vec<RelativeDifference> { quantities.iter().map(|(q, pick)| relative(q, rows.iter().map(|r| (pick(r)[0], pick(r)[i])))).collect() };
     let summary = PrecisionSummary {
         algo: cfg.learner.algo.name(),
         input,
@@ -165,8 +189,9 @@ pub fn compare_precisions(cfg: &Config, repr: Repr, obstacles: Obstacles, object
         updates,
         transitions,
         cpu_bf16_instructions: crate::learning::precision::cpu_bf16_instructions(),
-        same_weights: quantities.iter().map(|(q, pick)| relative(q, rows.iter().map(|r| (pick(r).0, pick(r).1)))).collect(),
-        own_weights: quantities.iter().map(|(q, pick)| relative(q, rows.iter().map(|r| (pick(r).0, pick(r).2)))).collect(),
+        same_weights: against(1),
+        own_weights: against(2),
+        f32_nudged: against(3),
     };
     Ok((rows, summary))
 }
