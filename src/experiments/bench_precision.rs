@@ -90,9 +90,13 @@ pub fn write_rows(rows: &[PrecisionRow], path: &std::path::Path) -> Result<()> {
     })
 }
 
-/// The L2 norm over every gradient the optimizer last stepped on.
+/// The L2 norm over every gradient the optimizer last stepped on, summed in name order (a
+/// map's own order changes from process to process, and with it the last bits).
 fn grad_norm(grads: Option<&std::collections::HashMap<String, Vec<f32>>>) -> f64 {
-    grads.map_or(f64::NAN, |g| g.values().flatten().map(|&v| (v as f64) * (v as f64)).sum::<f64>().sqrt())
+    let Some(g) = grads else { return f64::NAN };
+    let mut names: Vec<&String> = g.keys().collect();
+    names.sort();
+    names.iter().flat_map(|n| &g[*n]).map(|&v| (v as f64) * (v as f64)).sum::<f64>().sqrt()
 }
 
 struct Measured {

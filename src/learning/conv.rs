@@ -13,7 +13,7 @@
 //! With `bf16`, the images, weights and output gradients are rounded to bf16 once per pass and
 //! the columns built from them, so every product reads bf16 operands (f32 accumulation).
 use super::blas::{self, Bf16Kernel, Operand, ProductShape, to_bf16, to_bf16_into};
-use super::inplace::{slice as f32_slice, with_data};
+use super::inplace::{candle_err, slice as f32_slice, with_data};
 use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
 use std::ops::Range;
 
@@ -192,10 +192,6 @@ struct Half {
     kernel: Bf16Kernel,
     x: Vec<u16>,
     w: Vec<u16>,
-}
-
-fn candle_err(e: anyhow::Error) -> candle_core::Error {
-    candle_core::Error::Msg(e.to_string())
 }
 
 impl Conv3x3 {

@@ -5,17 +5,13 @@
 //! (the actor loss reads the critic that way), which halves the critic's share of that loss.
 //! With `bf16`, its three products read bf16 copies of their operands (f32 accumulation).
 use super::blas::{Operand, matmul_in};
-use super::inplace::{slice, with_data};
+use super::inplace::{candle_err, slice, with_data};
 use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
 
 #[derive(Debug, Clone, Copy)]
 pub struct LinearOp {
     pub relu: bool,
     pub bf16: bool,
-}
-
-fn candle_err(e: anyhow::Error) -> candle_core::Error {
-    candle_core::Error::Msg(e.to_string())
 }
 
 impl CustomOp3 for LinearOp {

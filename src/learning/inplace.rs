@@ -5,6 +5,11 @@ use anyhow::Result;
 use candle_core::{CpuStorage, InplaceOp1, Layout, Storage, Tensor};
 use std::sync::Mutex;
 
+/// An error of ours in candle's terms (custom ops return candle's errors).
+pub fn candle_err(e: anyhow::Error) -> candle_core::Error {
+    candle_core::Error::Msg(e.to_string())
+}
+
 /// The f32 data of a contiguous storage (`what` names it in the error).
 pub fn slice<'a>(s: &'a CpuStorage, l: &Layout, what: &str) -> candle_core::Result<&'a [f32]> {
     let CpuStorage::F32(v) = s else { candle_core::bail!("{what} must be f32") };
