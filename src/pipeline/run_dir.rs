@@ -139,9 +139,8 @@ impl Conditions {
             if !(OBSTACLE_SCALES.contains(&k)) {
                 bail!("obstacle scale must be in [{}, {}], got {k}", OBSTACLE_SCALES.start(), OBSTACLE_SCALES.end());
             }
-            let scale = |h: [f64; 3]| h.map(|v| v * k);
-            cfg.scene.obstacle_half_size = scale(cfg.scene.obstacle_half_size);
-            cfg.scene.random_obstacle_sizes = cfg.scene.random_obstacle_sizes.map(|b| b.map(scale));
+            cfg.scene.obstacle_half_size = cfg.scene.obstacle_half_size.map(|v| v * k);
+            cfg.scene.random_obstacle_sizes = cfg.scene.random_obstacle_sizes.map(|b| b.map(|h| h.map(|v| v * k)));
         }
         cfg.validate()
     }

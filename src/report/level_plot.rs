@@ -25,7 +25,7 @@ pub fn read_levels(path: &Path) -> Result<BTreeMap<String, Vec<LevelRow>>> {
     }
     let mut by_source: BTreeMap<String, Vec<LevelRow>> = BTreeMap::new();
     for r in rows {
-        if !(r.level >= 0.0 && r.level.is_finite()) || !(0.0..=1.0).contains(&r.success) {
+        if !(r.level >= 0.0 && r.level.is_finite() && (0.0..=1.0).contains(&r.success)) {
             bail!("{}: source {} has level {} and success {}: levels are ≥ 0, successes in [0, 1]", path.display(), r.source, r.level, r.success);
         }
         by_source.entry(r.source.clone()).or_default().push(r);

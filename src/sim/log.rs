@@ -71,7 +71,7 @@ pub fn install() {
         // this runs before any other thread of the host uses MuJoCo.
         unsafe {
             let f: unsafe extern "C-unwind" fn(*const mjLogMessage) = handler;
-            mju_setLogHandler(Some(std::mem::transmute::<_, unsafe extern "C" fn(*const mjLogMessage)>(f)));
+            mju_setLogHandler(Some(std::mem::transmute::<unsafe extern "C-unwind" fn(*const mjLogMessage), unsafe extern "C" fn(*const mjLogMessage)>(f)));
         }
     });
 }

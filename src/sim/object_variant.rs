@@ -23,6 +23,9 @@ impl ObjectVariant {
     pub const NOMINAL: ObjectVariant = ObjectVariant { mass_scale: 1.0, size_scale: 1.0, com_shift: [0.0; 3], friction_scale: 1.0 };
 }
 
+/// One object geom's id, size, offset, bounding radius and box, and friction.
+type GeomValues = (usize, [f64; 3], [f64; 3], f64, [f64; 6], [f64; 3]);
+
 /// The compiled model's values of everything a variant changes.
 #[derive(Debug, Clone)]
 pub struct NominalObject {
@@ -30,8 +33,7 @@ pub struct NominalObject {
     mass: f64,
     inertia: [f64; 3],
     ipos: [f64; 3],
-    /// Per object geom: id, size, offset, bounding radius and box, friction.
-    geoms: Vec<(usize, [f64; 3], [f64; 3], f64, [f64; 6], [f64; 3])>,
+    geoms: Vec<GeomValues>,
     /// The object body's bounding-volume nodes (mid phase) and their boxes.
     bvh: Vec<(usize, [f64; 6])>,
     /// Explicit contact pairs with an object geom, and their friction.

@@ -172,7 +172,7 @@ impl Demo {
         let joint_columns: Vec<String> = (0..6).map(|k| format!("{}_{k}", format.joints.prefix())).collect();
         let t_col = column("timestamp")?;
         let q_cols: Vec<usize> = joint_columns.iter().map(|c| column(c)).collect::<Result<_>>()?;
-        let release_col = format.release.column().map(|c| column(c)).transpose()?;
+        let release_col = format.release.column().map(&column).transpose()?;
         let mut demo = Demo { t: Vec::new(), q: Vec::new(), gripper: Vec::new() };
         let mut first_timestamp = f64::NAN;
         for (index, line) in lines {

@@ -10,7 +10,7 @@ use crate::sim::GraspOffset;
 use rand::{Rng, SeedableRng};
 
 /// Keeps the perturbation's stream apart from the scene's own draws.
-const SALT: u64 = 0x7065_7274_7572_62;
+const SALT: u64 = 0x0070_6572_7475_7262;
 
 /// Standard normal draw (Box–Muller); u1 in (0, 1] keeps the log finite.
 pub fn standard_normal(rng: &mut impl Rng) -> f64 {
