@@ -227,7 +227,7 @@ pub fn run(cfg: Config, what: What) -> Result<()> {
             unsafe { crate::learning::blas::set_learner_threads(threads) };
             let (rows, r) = crate::experiments::bench_precision::compare_precisions(&cfg, repr, obstacles, crate::task::objects::ObjectKind::Milk, updates, transitions, seed)?;
             if let Some(path) = &csv {
-                crate::experiments::bench_precision::write_rows(&rows, path)?;
+                crate::pipeline::atomic_file::write_csv_rows(path, &rows)?;
             }
             if json {
                 return print_json(&r);

@@ -17,7 +17,7 @@ use anyhow::{Context, Result};
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
 
-/// One update of the three learners.
+/// One update of the four learners.
 #[derive(Debug, Clone, Serialize)]
 pub struct PrecisionRow {
     pub update: u64,
@@ -76,18 +76,6 @@ fn real_throws(cfg: &Config, repr: Repr, obstacles: Obstacles, object: ObjectKin
         buffer.push(&Transition { obs: &obs, act: &act, reward: step.reward as f32, next_obs: &obs, done: true })?;
     }
     Ok(buffer)
-}
-
-/// The per-update rows as CSV (replaced whole, never half-written).
-pub fn write_rows(rows: &[PrecisionRow], path: &std::path::Path) -> Result<()> {
-    crate::pipeline::atomic_file::replace_atomically(path, |tmp| {
-        let mut w = csv::Writer::from_path(tmp)?;
-        for r in rows {
-            w.serialize(r)?;
-        }
-        w.flush()?;
-        Ok(())
-    })
 }
 
 /// The L2 norm over every gradient the optimizer last stepped on, summed in name order (a

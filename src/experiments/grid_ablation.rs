@@ -235,14 +235,7 @@ pub fn markdown(a: &GridAblation) -> String {
 }
 
 pub fn write_csv(a: &GridAblation, path: &Path) -> Result<()> {
-    crate::pipeline::atomic_file::replace_atomically(path, |tmp| {
-        let mut w = csv::Writer::from_path(tmp)?;
-        for p in &a.points {
-            w.serialize(p)?;
-        }
-        w.flush()?;
-        Ok(())
-    })
+    crate::pipeline::atomic_file::write_csv_rows(path, &a.points)
 }
 
 /// Success against grid side for each object at `obstacles`, and the paper's points, as the
