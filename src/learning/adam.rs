@@ -1,9 +1,10 @@
 //! Adam without weight decay, as torch.optim.Adam (β = (0.9, 0.999), ε = 1e-8): the update runs in
 //! one fused pass over each parameter, in place, and its moments are plain state that checkpoints
-//! save.
+//! save. It owns its parameters' gradient buffers (`param_grads`), which the fused layers write.
+use super::param_grads::ParamGrads;
+use super::params::ParamSet;
 use super::{blas, inplace};
 use rayon::prelude::*;
-use super::params::ParamSet;
 use anyhow::{Context, Result};
 use candle_core::backprop::GradStore;
 use candle_core::{Device, Tensor};
@@ -20,6 +21,7 @@ pub struct Adam {
     step: u64,
     m: Vec<Vec<f32>>,
     v: Vec<Vec<f32>>,
+    grads: ParamGrads,
     /// When set, each step replaces it with the gradients it stepped on, by parameter name
     /// (the fidelity test compares them with Stable-Baselines3's before Adam reshapes them).
     pub last_grads: Option<HashMap<String, Vec<f32>>>,
@@ -28,12 +30,18 @@ pub struct Adam {
 impl Adam {
     pub fn new(params: &ParamSet, lr: f64) -> Self {
         let zeros = || params.vars.iter().map(|v| vec![0.0f32; v.elem_count()]).collect();
-        Self { lr, step: 0, m: zeros(), v: zeros(), last_grads: None }
+        Self { lr, step: 0, m: zeros(), v: zeros(), grads: ParamGrads::new(&params.vars), last_grads: None }
+    }
+
+    /// Backpropagates `loss` and takes one step on `params` (those this optimizer was made for).
+    pub fn minimize(&mut self, params: &ParamSet, loss: &Tensor) -> Result<()> {
+        let store = self.grads.backward(loss)?;
+        self.step(params, &store)
     }
 
     /// One step on every parameter that has a gradient (a parameter the loss never touched keeps
     /// its value and moments, as torch skips parameters whose grad is None).
-    pub fn step(&mut self, params: &ParamSet, grads: &GradStore) -> Result<()> {
+    fn step(&mut self, params: &ParamSet, grads: &GradStore) -> Result<()> {
         self.step += 1;
         let bc1 = 1.0 - BETA1.powi(self.step as i32);
         let bc2 = 1.0 - BETA2.powi(self.step as i32);
@@ -44,32 +52,41 @@ impl Adam {
             seen.clear();
         }
         for (i, var) in params.vars.iter().enumerate() {
-            let Some(g) = grads.get(var.as_tensor()) else { continue };
-            let (m, v) = (&mut self.m[i], &mut self.v[i]);
-            let seen = self.last_grads.as_mut();
-            inplace::read(g, |g| -> Result<()> {
-                if let Some(seen) = seen {
-                    seen.insert(params.names[i].clone(), g.to_vec());
+            // The fused layers' gradients are in the buffers, any other op's in candle's store;
+            // a parameter read by both (none of the networks' is) gets their sum.
+            let stored = grads.get(var.as_tensor()).map(|g| inplace::read(g, |g| g.to_vec())).transpose()?;
+            let summed;
+            let g: &[f32] = match (self.grads.get(i), &stored) {
+                (None, None) => continue,
+                (Some(d), None) => d,
+                (None, Some(s)) => s,
+                (Some(d), Some(s)) => {
+                    summed = d.iter().zip(s).map(|(a, b)| a + b).collect::<Vec<f32>>();
+                    &summed
                 }
-                anyhow::ensure!(g.len() == m.len() && var.elem_count() == m.len(), "gradient and parameter sizes differ");
-                inplace::rewrite(var.as_tensor(), |theta| {
-                    let step = |theta: &mut [f32], m: &mut [f32], v: &mut [f32], g: &[f32]| {
-                        // Zipped iterators carry no bounds checks, so this loop vectorises.
-                        for (((t, m), v), &g) in theta.iter_mut().zip(m.iter_mut()).zip(v.iter_mut()).zip(g) {
-                            *m = b1 * *m + (1.0 - b1) * g;
-                            *v = b2 * *v + (1.0 - b2) * g * g;
-                            *t -= step_size * *m / (v.sqrt() / bc2_sqrt + eps);
-                        }
-                    };
-                    // Element by element, so splitting it over the learner's threads changes no bit.
-                    if blas::threads() > 1 && theta.len() >= 2 * PAR_CHUNK {
-                        let parts = theta.par_chunks_mut(PAR_CHUNK).zip(m.par_chunks_mut(PAR_CHUNK)).zip(v.par_chunks_mut(PAR_CHUNK)).zip(g.par_chunks(PAR_CHUNK));
-                        parts.for_each(|(((t, m), v), g)| step(t, m, v, g));
-                    } else {
-                        step(theta, m, v, g);
+            };
+            let (m, v) = (&mut self.m[i], &mut self.v[i]);
+            if let Some(seen) = self.last_grads.as_mut() {
+                seen.insert(params.names[i].clone(), g.to_vec());
+            }
+            anyhow::ensure!(g.len() == m.len() && var.elem_count() == m.len(), "gradient and parameter sizes differ");
+            inplace::rewrite(var.as_tensor(), |theta| {
+                let step = |theta: &mut [f32], m: &mut [f32], v: &mut [f32], g: &[f32]| {
+                    // Zipped iterators carry no bounds checks, so this loop vectorises.
+                    for (((t, m), v), &g) in theta.iter_mut().zip(m.iter_mut()).zip(v.iter_mut()).zip(g) {
+                        *m = b1 * *m + (1.0 - b1) * g;
+                        *v = b2 * *v + (1.0 - b2) * g * g;
+                        *t -= step_size * *m / (v.sqrt() / bc2_sqrt + eps);
                     }
-                })
-            })??;
+                };
+                // Element by element, so splitting it over the learner's threads changes no bit.
+                if blas::threads() > 1 && theta.len() >= 2 * PAR_CHUNK {
+                    let parts = theta.par_chunks_mut(PAR_CHUNK).zip(m.par_chunks_mut(PAR_CHUNK)).zip(v.par_chunks_mut(PAR_CHUNK)).zip(g.par_chunks(PAR_CHUNK));
+                    parts.for_each(|(((t, m), v), g)| step(t, m, v, g));
+                } else {
+                    step(theta, m, v, g);
+                }
+            })?;
         }
         Ok(())
     }

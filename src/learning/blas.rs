@@ -227,21 +227,19 @@ pub fn to_bf16_into(x: &[f32], out: &mut Vec<u16>) {
     }));
 }
 
-/// `matmul`, or with `bf16` from bf16 copies of both operands (f32 accumulation).
-pub fn matmul_in(bf16: bool, dst: &mut [f32], m: usize, n: usize, k: usize, lhs: Operand, rhs: Operand) -> anyhow::Result<()> {
+/// `matmul`, or with `bf16` from bf16 copies of both operands (f32 accumulation); adding into
+/// dst when `accumulate`.
+#[allow(clippy::too_many_arguments)]
+pub fn matmul_in(bf16: bool, dst: &mut [f32], m: usize, n: usize, k: usize, lhs: Operand, rhs: Operand, accumulate: bool) -> anyhow::Result<()> {
+    let shape = ProductShape { m, n, k, lhs_transposed: transposed(&lhs, k), rhs_transposed: transposed(&rhs, n), pieces: 1 };
     if !bf16 {
-        matmul(dst, m, n, k, lhs, rhs);
+        record(shape);
+        product(dst, n, m, n, k, lhs, rhs, accumulate, threads());
         return Ok(());
     }
     let (l, r) = (to_bf16(lhs.data), to_bf16(rhs.data));
-    matmul_bf16(dst, m, n, k, Operand { data: &l, rs: lhs.rs, cs: lhs.cs }, Operand { data: &r, rs: rhs.rs, cs: rhs.cs })
-}
-
-/// `matmul` from bf16 operands with f32 accumulation, on the learner's threads (recorded as
-/// `matmul` records its products).
-pub fn matmul_bf16(dst: &mut [f32], m: usize, n: usize, k: usize, lhs: Operand<u16>, rhs: Operand<u16>) -> anyhow::Result<()> {
-    record(ProductShape { m, n, k, lhs_transposed: transposed(&lhs, k), rhs_transposed: transposed(&rhs, n), pieces: 1 });
-    product_bf16(dst, n, m, n, k, lhs, rhs, false, threads())
+    record(shape);
+    product_bf16(dst, n, m, n, k, Operand { data: &l, rs: lhs.rs, cs: lhs.cs }, Operand { data: &r, rs: rhs.rs, cs: rhs.cs }, accumulate, threads())
 }
 
 /// Whether MKL's bf16 product (bf16 operands, f32 accumulation) is loaded.

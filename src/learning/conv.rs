@@ -14,6 +14,7 @@
 //! the columns built from them, so every product reads bf16 operands (f32 accumulation).
 use super::blas::{self, Bf16Kernel, Operand, ProductShape, to_bf16, to_bf16_into};
 use super::inplace::{candle_err, slice as f32_slice, with_data};
+use super::param_grads;
 use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
 use std::ops::Range;
 
@@ -164,7 +165,7 @@ impl CustomOp3 for Conv3x3 {
         Ok((CpuStorage::F32(y), Shape::from((b, out_row))))
     }
 
-    fn bwd(&self, x: &Tensor, w: &Tensor, _b: &Tensor, res: &Tensor, grad: &Tensor) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
+    fn bwd(&self, x: &Tensor, w: &Tensor, bias: &Tensor, res: &Tensor, grad: &Tensor) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
         let (b, row) = x.dims2()?;
         let (k, o) = w.dims2()?;
         let (want_dw, want_dx) = (w.track_op(), x.track_op());
@@ -181,7 +182,10 @@ impl CustomOp3 for Conv3x3 {
         let dev = x.device();
         let dx = dx.map(|dx| Tensor::from_vec(dx, (b, row), dev)).transpose()?;
         let Some((dw, db)) = dw else { return Ok((dx, None, None)) };
-        Ok((dx, Some(Tensor::from_vec(dw, (k, o), dev)?), Some(Tensor::from_vec(db, o, dev)?)))
+        // Into the update's gradient buffers when one runs (see `param_grads`).
+        let dw = if param_grads::write_slice(w, &dw)? { None } else { Some(Tensor::from_vec(dw, (k, o), dev)?) };
+        let db = if param_grads::write_slice(bias, &db)? { None } else { Some(Tensor::from_vec(db, o, dev)?) };
+        Ok((dx, dw, db))
     }
 }
 

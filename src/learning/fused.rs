@@ -6,6 +6,7 @@
 //! With `bf16`, its three products read bf16 copies of their operands (f32 accumulation).
 use super::blas::{Operand, matmul_in};
 use super::inplace::{candle_err, slice, with_data};
+use super::param_grads;
 use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
 
 #[derive(Debug, Clone, Copy)]
@@ -26,7 +27,7 @@ impl CustomOp3 for LinearOp {
         }
         let (x, w, b) = (slice(xs, xl, "x")?, slice(ws, wl, "W")?, slice(bs, bl, "b")?);
         let mut y = vec![0.0f32; rows * fan_out];
-        matmul_in(self.bf16, &mut y, rows, fan_out, fan_in, Operand { data: x, rs: fan_in, cs: 1 }, Operand { data: w, rs: fan_out, cs: 1 }).map_err(candle_err)?;
+        matmul_in(self.bf16, &mut y, rows, fan_out, fan_in, Operand { data: x, rs: fan_in, cs: 1 }, Operand { data: w, rs: fan_out, cs: 1 }, false).map_err(candle_err)?;
         for row in y.chunks_exact_mut(fan_out) {
             for (v, bias) in row.iter_mut().zip(b) {
                 *v += bias;
@@ -40,7 +41,7 @@ impl CustomOp3 for LinearOp {
         Ok((CpuStorage::F32(y), Shape::from((rows, fan_out))))
     }
 
-    fn bwd(&self, x: &Tensor, w: &Tensor, _b: &Tensor, res: &Tensor, grad: &Tensor) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
+    fn bwd(&self, x: &Tensor, w: &Tensor, b: &Tensor, res: &Tensor, grad: &Tensor) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
         let (rows, fan_in) = x.dims2()?;
         let fan_out = w.dim(1)?;
         let mut g = with_data(grad, |g| Ok(g.to_vec()))?;
@@ -58,25 +59,30 @@ impl CustomOp3 for LinearOp {
         let dx = if x.track_op() {
             let mut dx = vec![0.0f32; rows * fan_in];
             // dx = g·Wᵀ: Wᵀ(j, i) = W[i·out + j].
-            with_data(w, |wv| matmul_in(self.bf16, &mut dx, rows, fan_in, fan_out, Operand { data: &g, rs: fan_out, cs: 1 }, Operand { data: wv, rs: 1, cs: fan_out }).map_err(candle_err))?;
+            with_data(w, |wv| matmul_in(self.bf16, &mut dx, rows, fan_in, fan_out, Operand { data: &g, rs: fan_out, cs: 1 }, Operand { data: wv, rs: 1, cs: fan_out }, false).map_err(candle_err))?;
             Some(Tensor::from_vec(dx, (rows, fan_in), dev)?)
         } else {
             None
         };
-        let (dw, db) = if w.track_op() {
-            let mut dw = vec![0.0f32; fan_in * fan_out];
-            // dW = xᵀ·g: xᵀ(i, r) = x[r·in + i].
-            with_data(x, |xv| matmul_in(self.bf16, &mut dw, fan_in, fan_out, rows, Operand { data: xv, rs: 1, cs: fan_in }, Operand { data: &g, rs: fan_out, cs: 1 }).map_err(candle_err))?;
-            let mut db = vec![0.0f32; fan_out];
-            for row in g.chunks_exact(fan_out) {
-                for (d, v) in db.iter_mut().zip(row) {
-                    *d += v;
-                }
-            }
-            (Some(Tensor::from_vec(dw, (fan_in, fan_out), dev)?), Some(Tensor::from_vec(db, fan_out, dev)?))
+        if !w.track_op() {
+            return Ok((dx, None, None));
+        }
+        // dW = xᵀ·g: xᵀ(i, r) = x[r·in + i]; into the update's gradient buffer when one runs.
+        let dw_into = |dw: &mut [f32], accumulate: bool| with_data(x, |xv| matmul_in(self.bf16, dw, fan_in, fan_out, rows, Operand { data: xv, rs: 1, cs: fan_in }, Operand { data: &g, rs: fan_out, cs: 1 }, accumulate).map_err(candle_err));
+        let dw = if param_grads::write(w, dw_into)? {
+            None
         } else {
-            (None, None)
+            let mut dw = vec![0.0f32; fan_in * fan_out];
+            dw_into(&mut dw, false)?;
+            Some(Tensor::from_vec(dw, (fan_in, fan_out), dev)?)
         };
+        let mut db = vec![0.0f32; fan_out];
+        for row in g.chunks_exact(fan_out) {
+            for (d, v) in db.iter_mut().zip(row) {
+                *d += v;
+            }
+        }
+        let db = if param_grads::write_slice(b, &db)? { None } else { Some(Tensor::from_vec(db, fan_out, dev)?) };
         Ok((dx, dw, db))
     }
 }

@@ -12,6 +12,7 @@ pub mod hyper;
 pub mod inplace;
 pub mod nets;
 pub mod noise;
+pub mod param_grads;
 pub mod params;
 pub mod policy;
 pub mod precision;

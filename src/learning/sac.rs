@@ -40,7 +40,7 @@ pub fn update(agent: &mut Agent, batch: &Batch) -> Result<UpdateStats> {
     let alpha = entropy.alpha()?;
     let log_alpha = entropy.log_alpha.vars[0].as_tensor();
     let ent_loss = (log_alpha.broadcast_mul(&logp_pi.detach().affine(1.0, entropy.target)?)?.mean_all()? * -1.0)?;
-    entropy.opt.step(&entropy.log_alpha, &ent_loss.backward()?)?;
+    entropy.opt.minimize(&entropy.log_alpha, &ent_loss)?;
 
     let target = if agent.skips_targets(batch) {
         batch.rew.clone()
@@ -56,13 +56,13 @@ pub fn update(agent: &mut Agent, batch: &Batch) -> Result<UpdateStats> {
     let features = agent.critic.features(&critic_live, &batch.obs)?;
     let q = agent.critic.q_from_features(&critic_live, &features, &batch.act)?;
     let critic_loss = (q.broadcast_sub(&target)?.sqr()?.sum_keepdim(1)?.mean_all()? * 0.5)?;
-    agent.critic_opt.step(&agent.critic_p, &critic_loss.backward()?)?;
+    agent.critic_opt.minimize(&agent.critic_p, &critic_loss)?;
 
     // Actor: mean(α log π − min_i Q_i(s, a_π)) through the updated, gradient-free critic.
     let (critic_view, features) = agent.critic_view_for_actor(&features, &batch.obs)?;
     let q_pi = min_heads(&agent.critic.q_from_features(&critic_view, &features, &act_pi)?)?;
     let actor_loss = ((logp_pi * alpha)? - q_pi)?.mean_all()?;
-    agent.actor_opt.step(&agent.actor_p, &actor_loss.backward()?)?;
+    agent.actor_opt.minimize(&agent.actor_p, &actor_loss)?;
 
     agent.polyak_critic()?;
     Ok(UpdateStats {

@@ -29,14 +29,14 @@ pub fn update(agent: &mut Agent, batch: &Batch) -> Result<UpdateStats> {
     let features = agent.critic.features(&critic_live, &batch.obs)?;
     let q = agent.critic.q_from_features(&critic_live, &features, &batch.act)?;
     let critic_loss = q.broadcast_sub(&target)?.sqr()?.sum_keepdim(1)?.mean_all()?;
-    agent.critic_opt.step(&agent.critic_p, &critic_loss.backward()?)?;
+    agent.critic_opt.minimize(&agent.critic_p, &critic_loss)?;
 
     let mut actor_loss = None;
     if agent.updates.is_multiple_of(agent.hp.policy_delay()) {
         let (a_pi, _) = agent.actor.forward(&agent.actor_p.live(), &batch.obs)?;
         let (critic_view, features) = agent.critic_view_for_actor(&features, &batch.obs)?;
         let loss = (agent.critic.q1_from_features(&critic_view, &features, &a_pi)?.mean_all()? * -1.0)?;
-        agent.actor_opt.step(&agent.actor_p, &loss.backward()?)?;
+        agent.actor_opt.minimize(&agent.actor_p, &loss)?;
         agent.polyak_critic()?;
         agent.polyak_actor()?;
         actor_loss = Some(loss.to_scalar::<f32>()? as f64);
