@@ -160,10 +160,11 @@ pub fn on_learner_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
 /// Below this many FLOPs a product runs on one thread: splitting costs more than it saves.
 const PARALLEL_FLOPS: usize = 4_000_000;
 
-/// dst[m×n] (row-major, overwritten) = lhs[m×k] · rhs[k×n], on the learner's threads.
-pub fn matmul(dst: &mut [f32], m: usize, n: usize, k: usize, lhs: Operand, rhs: Operand) {
+/// dst[m×n] (row-major, overwritten, or added into when `accumulate`) = lhs[m×k] · rhs[k×n], on
+/// the learner's threads.
+pub fn matmul(dst: &mut [f32], m: usize, n: usize, k: usize, lhs: Operand, rhs: Operand, accumulate: bool) {
     record(ProductShape { m, n, k, lhs_transposed: transposed(&lhs, k), rhs_transposed: transposed(&rhs, n), pieces: 1 });
-    product(dst, n, m, n, k, lhs, rhs, false, threads());
+    product(dst, n, m, n, k, lhs, rhs, accumulate, threads());
 }
 
 /// Notes a product for `record_products` (ops that make a product in pieces note it once, with
@@ -231,14 +232,12 @@ pub fn to_bf16_into(x: &[f32], out: &mut Vec<u16>) {
 /// dst when `accumulate`.
 #[allow(clippy::too_many_arguments)]
 pub fn matmul_in(bf16: bool, dst: &mut [f32], m: usize, n: usize, k: usize, lhs: Operand, rhs: Operand, accumulate: bool) -> anyhow::Result<()> {
-    let shape = ProductShape { m, n, k, lhs_transposed: transposed(&lhs, k), rhs_transposed: transposed(&rhs, n), pieces: 1 };
     if !bf16 {
-        record(shape);
-        product(dst, n, m, n, k, lhs, rhs, accumulate, threads());
+        matmul(dst, m, n, k, lhs, rhs, accumulate);
         return Ok(());
     }
+    record(ProductShape { m, n, k, lhs_transposed: transposed(&lhs, k), rhs_transposed: transposed(&rhs, n), pieces: 1 });
     let (l, r) = (to_bf16(lhs.data), to_bf16(rhs.data));
-    record(shape);
     product_bf16(dst, n, m, n, k, Operand { data: &l, rs: lhs.rs, cs: lhs.cs }, Operand { data: &r, rs: rhs.rs, cs: rhs.cs }, accumulate, threads())
 }
 
@@ -322,7 +321,7 @@ mod tests {
     fn recordings_see_their_products() {
         let (a, b) = (vec![1.0f32; 3 * 11], vec![1.0f32; 11 * 2]);
         let mut out = vec![0.0; 6];
-        let mul = |out: &mut [f32]| matmul(out, 3, 2, 11, Operand { data: &a, rs: 11, cs: 1 }, Operand { data: &b, rs: 2, cs: 1 });
+        let mul = |out: &mut [f32]| matmul(out, 3, 2, 11, Operand { data: &a, rs: 11, cs: 1 }, Operand { data: &b, rs: 2, cs: 1 }, false);
         let ((), shapes) = record_products(|| mul(&mut out));
         let mine = ProductShape { m: 3, n: 2, k: 11, lhs_transposed: false, rhs_transposed: false, pieces: 1 };
         assert!(shapes.contains(&mine), "{shapes:?}");
@@ -342,13 +341,13 @@ mod tests {
         };
         // a as m×k row-major, and as the transpose of a k×m row-major matrix.
         let mut out = vec![0.0; m * n];
-        matmul(&mut out, m, n, k, Operand { data: &a, rs: k, cs: 1 }, Operand { data: &b, rs: n, cs: 1 });
+        matmul(&mut out, m, n, k, Operand { data: &a, rs: k, cs: 1 }, Operand { data: &b, rs: n, cs: 1 }, false);
         assert_eq!(out, naive(&|i, l| a[i * k + l], &|l, j| b[l * n + j]));
-        matmul(&mut out, m, n, k, Operand { data: &a, rs: 1, cs: m }, Operand { data: &b, rs: 1, cs: k });
+        matmul(&mut out, m, n, k, Operand { data: &a, rs: 1, cs: m }, Operand { data: &b, rs: 1, cs: k }, false);
         assert_eq!(out, naive(&|i, l| a[l * m + i], &|l, j| b[j * k + l]));
         // A column vector times a row: both strides of each operand are 1.
         let mut outer = vec![0.0; m * n];
-        matmul(&mut outer, m, n, 1, Operand { data: &a[..m], rs: 1, cs: 1 }, Operand { data: &b[..n], rs: 1, cs: 1 });
+        matmul(&mut outer, m, n, 1, Operand { data: &a[..m], rs: 1, cs: 1 }, Operand { data: &b[..n], rs: 1, cs: 1 }, false);
         assert_eq!(outer, (0..m * n).map(|ij| a[ij / n] * b[ij % n]).collect::<Vec<_>>());
         eprintln!("blas backend: {}", backend());
     }
