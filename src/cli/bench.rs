@@ -260,8 +260,12 @@ pub fn run(cfg: Config, what: What) -> Result<()> {
                 let s = &p.shape;
                 let pieces = if s.pieces > 1 { format!(" in {} pieces", s.pieces) } else { String::new() };
                 let bf16 = p.best_bf16_ms.map_or(String::new(), |t| format!(", bf16 {t:.3} ms"));
+                let (pieces, via) = match (s.direct, p.blas_ms) {
+                    (Some(d), Some(t)) => (String::new(), format!(" (direct 3×3 kernel on {}×{}×{} images, {} shares; through {} in {} pieces: {t:.3} ms)", d.h, d.w, d.c, d.threads, r.blas, s.pieces)),
+                    _ => (pieces, String::new()),
+                };
                 say!(
-                    "  {:>6} × {:>5} · {:>5} × {:>5}{}{}{pieces}: {:>2} in two updates, {:.3} ms, {:.0} GFLOP/s{bf16}",
+                    "  {:>6} × {:>5} · {:>5} × {:>5}{}{}{pieces}: {:>2} in two updates, {:.3} ms, {:.0} GFLOP/s{bf16}{via}",
                     s.m, s.k, s.k, s.n, if s.lhs_transposed { " (lhs T)" } else { "" }, if s.rhs_transposed { " (rhs T)" } else { "" }, p.count, p.best_ms, p.gflop_per_s
                 )?;
             }

@@ -8,7 +8,9 @@
 use super::bench_learner::{LearnerBench, bench_learner, random_terminal_buffer};
 use crate::config::Config;
 use crate::learning::agent::Agent;
-use crate::learning::blas::{self, Operand, ProductShape, record_products};
+use crate::learning::blas::{self, DirectConv, Operand, ProductShape, record_products};
+use crate::learning::conv::{K, out_side};
+use crate::learning::conv_direct::{self, Geometry};
 use crate::learning::nets::InputSpec;
 use anyhow::Result;
 use rand::{Rng, SeedableRng};
@@ -29,6 +31,9 @@ pub struct ProductTime {
     pub gflop_per_s: f64,
     /// The same product from bf16 operands (MKL's bf16 product; None where it is absent).
     pub best_bf16_ms: Option<f64>,
+    /// Where the direct convolution kernel makes it: the same product through BLAS, made as the
+    /// im2col path would (in its pieces), for comparison.
+    pub blas_ms: Option<f64>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -70,10 +75,65 @@ pub fn products_of_one_update(cfg: &Config, input: InputSpec) -> Result<Vec<Prod
     Ok(shapes)
 }
 
-/// Best time of one product of this shape and layout (ms), made as the learner makes it: whole,
-/// or in its pieces shared over the threads; with `bf16`, from bf16 operands (f32 accumulation).
+/// Best time of `once` (ms), called for at least `TIME_PER_PRODUCT` after one warm-up call.
+fn best_ms(mut once: impl FnMut() -> Result<()>) -> Result<f64> {
+    once()?;
+    let start = Instant::now();
+    let mut best = f64::INFINITY;
+    while start.elapsed().as_secs_f64() < TIME_PER_PRODUCT {
+        let t = Instant::now();
+        once()?;
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    Ok(best * 1e3)
+}
+
+/// Best time of one product of this shape and layout (ms), made as the learner makes it: by the
+/// direct convolution kernel, whole, or in its pieces shared over the threads; with `bf16`, from
+/// bf16 operands (f32 accumulation; the bf16 convolutions go through im2col and MKL).
 pub fn time_product(shape: &ProductShape, bf16: bool) -> Result<f64> {
-    let ProductShape { m, n, k, lhs_transposed, rhs_transposed, pieces } = *shape;
+    match shape.direct {
+        Some(conv) if !bf16 => time_direct(shape, conv),
+        _ => time_blas_product(shape, bf16),
+    }
+}
+
+/// The direct kernel's pass for this product (forward, dW with the left operand transposed, dx
+/// with the right one), on random images, one static share of them per thread.
+fn time_direct(shape: &ProductShape, conv: DirectConv) -> Result<f64> {
+    let DirectConv { h, w, c, threads } = conv;
+    let (dw_pass, dx_pass) = (shape.lhs_transposed, shape.rhs_transposed);
+    let (pixels, o) = if dw_pass { (shape.k, shape.n) } else if dx_pass { (shape.m, shape.k) } else { (shape.m, shape.n) };
+    let geo = Geometry { h, w, c, o };
+    let per_image = out_side(h) * out_side(w);
+    let (images, k) = (pixels / per_image, K * K * c);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let mut random = |n: usize| -> Vec<f32> { (0..n).map(|_| rng.gen_range(-1.0..1.0)).collect() };
+    let (x, wt, bias, grad) = (random(images * h * w * c), random(k * o), random(o), random(pixels * o));
+    let shares: Vec<_> = (0..threads).map(|t| t * images / threads..(t + 1) * images / threads).collect();
+    let mut outs: Vec<Vec<f32>> = shares.iter().map(|r| vec![0.0f32; if dx_pass { r.len() * h * w * c } else if dw_pass { k * o } else { r.len() * per_image * o }]).collect();
+    let mut db = vec![vec![0.0f32; o]; threads];
+    let t = best_ms(|| {
+        rayon::scope(|s| {
+            for ((r, out), db) in shares.iter().zip(&mut outs).zip(&mut db) {
+                let (x, grad) = (&x[r.start * h * w * c..r.end * h * w * c], &grad[r.start * per_image * o..r.end * per_image * o]);
+                let (geo, wt, bias, n) = (&geo, &wt, &bias, r.len());
+                s.spawn(move |_| match (dw_pass, dx_pass) {
+                    (true, _) => conv_direct::weight_grad(geo, n, x, grad, out, db),
+                    (_, true) => conv_direct::input_grad(geo, n, grad, wt, out),
+                    _ => conv_direct::forward(geo, n, x, wt, bias, true, out),
+                });
+            }
+        });
+        Ok(())
+    })?;
+    std::hint::black_box(&outs);
+    Ok(t)
+}
+
+/// `time_product` through BLAS.
+fn time_blas_product(shape: &ProductShape, bf16: bool) -> Result<f64> {
+    let ProductShape { m, n, k, lhs_transposed, rhs_transposed, pieces, .. } = *shape;
     // One piece's shape: m is cut, or k when the left operand is transposed (dW, accumulated).
     let (pm, pk) = if pieces <= 1 { (m, k) } else if lhs_transposed { (m, k.div_ceil(pieces)) } else { (m.div_ceil(pieces), k) };
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
@@ -94,7 +154,7 @@ pub fn time_product(shape: &ProductShape, bf16: bool) -> Result<f64> {
             Ok(())
         }
     };
-    let mut once = || -> Result<()> {
+    let once = || -> Result<()> {
         if pieces <= 1 {
             return piece(&mut dsts[0], m, blas::threads());
         }
@@ -112,16 +172,9 @@ pub fn time_product(shape: &ProductShape, bf16: bool) -> Result<f64> {
         });
         results.into_inner().unwrap_or_else(|e| e.into_inner()).into_iter().collect()
     };
-    once()?;
-    let start = Instant::now();
-    let mut best = f64::INFINITY;
-    while start.elapsed().as_secs_f64() < TIME_PER_PRODUCT {
-        let t = Instant::now();
-        once()?;
-        best = best.min(t.elapsed().as_secs_f64());
-    }
+    let t = best_ms(once)?;
     std::hint::black_box(&dsts);
-    Ok(best * 1e3)
+    Ok(t)
 }
 
 pub fn bench_floor(cfg: &Config, input: InputSpec, threads: usize, seconds: f64) -> Result<FloorReport> {
@@ -137,7 +190,8 @@ pub fn bench_floor(cfg: &Config, input: InputSpec, threads: usize, seconds: f64)
         .map(|(shape, count)| {
             let best_ms = time_product(&shape, false)?;
             let best_bf16_ms = blas::has_bf16().then(|| time_product(&shape, true)).transpose()?;
-            Ok(ProductTime { shape, count, best_ms, gflop_per_s: shape.flops() / (best_ms * 1e6), best_bf16_ms })
+            let blas_ms = shape.direct.map(|_| time_blas_product(&shape, false)).transpose()?;
+            Ok(ProductTime { shape, count, best_ms, gflop_per_s: shape.flops() / (best_ms * 1e6), best_bf16_ms, blas_ms })
         })
         .collect::<Result<_>>()?;
     let floor_ms = products.iter().map(|p| p.count as f64 * p.best_ms).sum::<f64>() / 2.0;

@@ -96,6 +96,18 @@ pub struct ProductShape {
     /// equal pieces along m (or, with lhs transposed, along k, accumulating), shared statically
     /// over the threads, one thread each (the convolutions' cache-sized blocks).
     pub pieces: usize,
+    /// Made by `conv_direct`'s kernel instead (then `pieces` is what the im2col path would use).
+    pub direct: Option<DirectConv>,
+}
+
+/// A convolution product made by the direct kernel: on [h, w, c] images, in one static share
+/// of the images per thread.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
+pub struct DirectConv {
+    pub h: usize,
+    pub w: usize,
+    pub c: usize,
+    pub threads: usize,
 }
 
 impl ProductShape {
@@ -163,7 +175,7 @@ const PARALLEL_FLOPS: usize = 4_000_000;
 /// dst[m×n] (row-major, overwritten, or added into when `accumulate`) = lhs[m×k] · rhs[k×n], on
 /// the learner's threads.
 pub fn matmul(dst: &mut [f32], m: usize, n: usize, k: usize, lhs: Operand, rhs: Operand, accumulate: bool) {
-    record(ProductShape { m, n, k, lhs_transposed: transposed(&lhs, k), rhs_transposed: transposed(&rhs, n), pieces: 1 });
+    record(ProductShape { m, n, k, lhs_transposed: transposed(&lhs, k), rhs_transposed: transposed(&rhs, n), pieces: 1, direct: None });
     product(dst, n, m, n, k, lhs, rhs, accumulate, threads());
 }
 
@@ -236,7 +248,7 @@ pub fn matmul_in(bf16: bool, dst: &mut [f32], m: usize, n: usize, k: usize, lhs:
         matmul(dst, m, n, k, lhs, rhs, accumulate);
         return Ok(());
     }
-    record(ProductShape { m, n, k, lhs_transposed: transposed(&lhs, k), rhs_transposed: transposed(&rhs, n), pieces: 1 });
+    record(ProductShape { m, n, k, lhs_transposed: transposed(&lhs, k), rhs_transposed: transposed(&rhs, n), pieces: 1, direct: None });
     let (l, r) = (to_bf16(lhs.data), to_bf16(rhs.data));
     product_bf16(dst, n, m, n, k, Operand { data: &l, rs: lhs.rs, cs: lhs.cs }, Operand { data: &r, rs: rhs.rs, cs: rhs.cs }, accumulate, threads())
 }
@@ -323,7 +335,7 @@ mod tests {
         let mut out = vec![0.0; 6];
         let mul = |out: &mut [f32]| matmul(out, 3, 2, 11, Operand { data: &a, rs: 11, cs: 1 }, Operand { data: &b, rs: 2, cs: 1 }, false);
         let ((), shapes) = record_products(|| mul(&mut out));
-        let mine = ProductShape { m: 3, n: 2, k: 11, lhs_transposed: false, rhs_transposed: false, pieces: 1 };
+        let mine = ProductShape { m: 3, n: 2, k: 11, lhs_transposed: false, rhs_transposed: false, pieces: 1, direct: None };
         assert!(shapes.contains(&mine), "{shapes:?}");
         mul(&mut out);
         assert!(recorded().is_none() && !RECORDING.load(Ordering::Relaxed));

@@ -12,7 +12,8 @@
 //! Column layout: row (b, y, x) of the output, column (ky·3 + kx)·C + c.
 //! With `bf16`, the images, weights and output gradients are rounded to bf16 once per pass and
 //! the columns built from them, so every product reads bf16 operands (f32 accumulation).
-use super::blas::{self, Bf16Kernel, Operand, ProductShape, to_bf16, to_bf16_into};
+use super::blas::{self, Bf16Kernel, DirectConv, Operand, ProductShape, to_bf16, to_bf16_into};
+use super::conv_direct::{self, Geometry};
 use super::inplace::{candle_err, slice as f32_slice, with_data};
 use super::param_grads;
 use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
@@ -107,15 +108,25 @@ impl Conv3x3 {
         (per_block, if flops > 4_000_000 { self.threads } else { 1 })
     }
 
+    /// The direct kernels' geometry when they make this layer's f32 products, else None (bf16,
+    /// or a CPU or shape they do not cover).
+    fn direct(&self, o: usize) -> Option<Geometry> {
+        let g = Geometry { h: self.h, w: self.w, c: self.c, o };
+        (!self.bf16 && g.supported()).then_some(g)
+    }
+
     /// Notes the whole-batch products for `bench floor`, one each (the forward's, dW's, dx's),
-    /// with the number of blocks they are made in.
+    /// with the number of blocks the im2col path makes them in, and whether the direct kernels
+    /// make them instead.
     fn record(&self, b: usize, o: usize, [fwd, dw, dx]: [bool; 3]) {
         let (m, k) = (b * out_side(self.h) * out_side(self.w), K * K * self.c);
         let (per_block, threads) = self.plan(b, o);
-        let pieces = thread_ranges(b, threads).iter().map(|r| r.len().div_ceil(per_block)).sum();
+        let ranges = thread_ranges(b, threads);
+        let pieces = ranges.iter().map(|r| r.len().div_ceil(per_block)).sum();
+        let direct = self.direct(o).map(|_| DirectConv { h: self.h, w: self.w, c: self.c, threads: ranges.len() });
         let shapes = [(m, o, k, false, false), (k, o, m, true, false), (m, k, o, false, true)];
         for ((m, n, k, lhs_transposed, rhs_transposed), _) in shapes.into_iter().zip([fwd, dw, dx]).filter(|(_, on)| *on) {
-            blas::record(ProductShape { m, n, k, lhs_transposed, rhs_transposed, pieces });
+            blas::record(ProductShape { m, n, k, lhs_transposed, rhs_transposed, pieces, direct });
         }
     }
 }
@@ -137,7 +148,11 @@ impl CustomOp3 for Conv3x3 {
         let mut y = vec![0.0f32; b * out_row];
         let ranges = thread_ranges(b, threads);
         let half = self.half(x, wt).map_err(candle_err)?;
+        let direct = self.direct(o);
         let run = |_: usize, range: Range<usize>, y: &mut [f32]| {
+            if let Some(g) = &direct {
+                return conv_direct::forward(g, range.len(), &x[range.start * row..range.end * row], wt, bias, self.relu, y);
+            }
             let (mut cols, mut cols16) = (Vec::new(), Vec::new());
             for (j, n0) in range.clone().step_by(per_block).enumerate() {
                 let nb = per_block.min(range.end - n0);
@@ -218,9 +233,12 @@ impl Conv3x3 {
         let ranges = thread_ranges(b, threads);
         let mut dx = if want_dx { vec![0.0f32; b * row] } else { Vec::new() };
         let partials = std::sync::Mutex::new(vec![(Vec::new(), Vec::new()); ranges.len()]);
+        // The direct kernels where they cover a product (f32 on AVX2 + FMA), else im2col + BLAS.
+        let direct = self.direct(o);
+        let w_transposed = direct.filter(|_| want_dx).map(|_| conv_direct::transpose(wv, k, o)).unwrap_or_default();
         let run = |slot: usize, range: Range<usize>, dx: &mut [f32]| {
             let (mut cols, mut gm, mut cols16, mut gm16) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-            let mut dcols = vec![0.0f32; if want_dx { per_block * out_row / o * k } else { 0 }];
+            let mut dcols = vec![0.0f32; if want_dx && direct.is_none() { per_block * out_row / o * k } else { 0 }];
             let (mut dw, mut db) = (vec![0.0f32; if want_dw { k * o } else { 0 }], vec![0.0f32; if want_dw { o } else { 0 }]);
             for (j, n0) in range.clone().step_by(per_block).enumerate() {
                 let nb = per_block.min(range.end - n0);
@@ -233,7 +251,9 @@ impl Conv3x3 {
                     to_bf16_into(&gm, &mut gm16);
                 }
                 let images = n0 * row..(n0 + nb) * row;
-                if want_dw {
+                if let (Some(geo), true) = (&direct, want_dw) {
+                    conv_direct::weight_grad(geo, nb, &xv[images.clone()], &gm, &mut dw, &mut db);
+                } else if want_dw {
                     // dW += colsᵀ·g: colsᵀ(i, r) = cols[r·k + i].
                     match half {
                         Some(h) => {
@@ -251,13 +271,16 @@ impl Conv3x3 {
                         }
                     }
                 }
-                if want_dx {
+                let dx_block = &mut dx[if want_dx { j * per_block * row..(j * per_block + nb) * row } else { 0..0 }];
+                if let (Some(geo), true) = (&direct, want_dx) {
+                    conv_direct::input_grad(geo, nb, &gm, &w_transposed, dx_block);
+                } else if want_dx {
                     // dcols = g·Wᵀ, then back onto the images they came from.
                     match half {
                         Some(h) => h.kernel.product(&mut dcols, k, rows, k, o, Operand { data: &gm16, rs: o, cs: 1 }, Operand { data: &h.w, rs: 1, cs: o }, false, 1),
                         None => blas::product(&mut dcols, k, rows, k, o, Operand { data: &gm, rs: o, cs: 1 }, Operand { data: wv, rs: 1, cs: o }, false, 1),
                     }
-                    col2im_add(&dcols[..rows * k], nb, self.h, self.w, self.c, &mut dx[j * per_block * row..][..nb * row]);
+                    col2im_add(&dcols[..rows * k], nb, self.h, self.w, self.c, dx_block);
                 }
             }
             partials.lock().unwrap_or_else(|e| e.into_inner())[slot] = (dw, db);
@@ -312,12 +335,21 @@ mod tests {
     }
 
     /// Values and all three gradients equal candle's conv2d + bias + ReLU (NCHW, OIHW weights),
-    /// on one thread and split over two, in blocks of several images.
+    /// on one thread and split over two, in blocks of several images: through im2col and BLAS
+    /// (4 input channels) and through the direct kernels (16, where the CPU has them).
     #[test]
     fn matches_candle_conv2d_and_its_gradients() -> candle_core::Result<()> {
+        // 24 images: blocks of 11 and 21 images, 9 and 9.3 MFLOP (above the threshold for threads).
+        for (b, h, w, c, o) in [(24, 20, 19, 4, 16), (24, 9, 8, 16, 32)] {
+            let op = Conv3x3 { h, w, c, relu: true, threads: 1, bf16: false };
+            assert_eq!(op.direct(o).is_some(), c == 16 && Geometry { h, w, c, o }.supported(), "{c} channels: wrong path");
+            matches_candle_conv2d_on(b, h, w, c, o)?;
+        }
+        Ok(())
+    }
+
+    fn matches_candle_conv2d_on(b: usize, h: usize, w: usize, c: usize, o: usize) -> candle_core::Result<()> {
         let dev = &Device::Cpu;
-        // 24 images of 20×19×4: blocks of 11 images, 9 MFLOP (above the threshold for threads).
-        let (b, h, w, c, o) = (24, 20, 19, 4, 16);
         let (ho, wo) = (out_side(h), out_side(w));
         let x = Var::from_vec(ramp(b * h * w * c, 0.14), (b, h * w * c), dev)?;
         let wt = Var::from_vec(ramp(K * K * c * o, 0.04), (K * K * c, o), dev)?; // [(ky,kx,c), o]
@@ -332,11 +364,11 @@ mod tests {
             let op = Conv3x3 { h, w, c, relu: true, threads, bf16: false };
             assert!(op.plan(b, o).1 == threads && op.plan(b, o).0 < b, "the test must exercise threads and blocks");
             let ours = x.as_tensor().apply_op3(wt.as_tensor(), bias.as_tensor(), op)?;
-            assert!(max_diff(&ours, &theirs)? < 1e-5, "{threads} threads: values differ");
+            assert!(max_diff(&ours, &theirs)? < 1e-5, "{c} channels, {threads} threads: values differ");
             let g1 = (&ours * &weights)?.sum_all()?.backward()?;
             for v in [&x, &wt, &bias] {
                 let d = max_diff(g1.get(v.as_tensor()).expect("grad"), g2.get(v.as_tensor()).expect("grad"))?;
-                assert!(d < 1e-4, "{threads} threads: gradient differs by {d}");
+                assert!(d < 1e-4, "{c} channels, {threads} threads: gradient differs by {d}");
             }
         }
         Ok(())

@@ -5,6 +5,7 @@ pub mod agent;
 pub mod blas;
 pub mod buffer;
 pub mod conv;
+pub mod conv_direct;
 pub mod ddpg;
 pub mod denormals;
 pub mod fused;
