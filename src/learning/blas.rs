@@ -198,7 +198,32 @@ pub fn product(dst: &mut [f32], ldd: usize, m: usize, n: usize, k: usize, lhs: O
     let Some(mkl) = MKL.get_or_init(load_mkl) else {
         return gemm_product(dst, ldd, m, n, k, lhs, rhs, accumulate, threads);
     };
-    split_rows(dst, ldd, m, n, k, lhs, threads, |d, mr, l| mkl_product(mkl, d, ldd, mr, n, k, l, rhs, accumulate));
+    split_rows(dst, ldd, m, n, k, lhs, threads, |d, mr, l| mkl_in_pieces(mkl, d, ldd, mr, n, k, l, rhs, accumulate));
+}
+
+/// Products with a short inner dimension and an output far beyond L2 (the PFR networks' dense
+/// layer after the convolutions: dx is 256 × 3872 and dW 3872 × 256, both from k = 256) are made
+/// in pieces of about this many outputs. MKL made them at 53–60 GFLOP/s whole and ~70 in pieces
+/// of 32 K outputs, what it makes a 256³ product at (Zen 3, 2026-12-18, `bench floor`).
+const OUTPUT_PIECE: usize = 32 * 1024;
+
+/// `mkl_product`, in pieces of columns (or rows, whichever side is longer) when k is at most 512
+/// and the output holds over 8 pieces' worth; equal pieces, so none is a thin remainder.
+#[allow(clippy::too_many_arguments)]
+fn mkl_in_pieces(mkl: &Mkl, dst: &mut [f32], ldd: usize, m: usize, n: usize, k: usize, lhs: Operand, rhs: Operand, accumulate: bool) {
+    if k > 512 || m * n <= 8 * OUTPUT_PIECE {
+        return mkl_product(mkl, dst, ldd, m, n, k, lhs, rhs, accumulate);
+    }
+    let (long, short) = (m.max(n), m.min(n));
+    let pieces = long.div_ceil((OUTPUT_PIECE / short).max(16));
+    for p in 0..pieces {
+        let (a, b) = (p * long / pieces, (p + 1) * long / pieces);
+        if n >= m {
+            mkl_product(mkl, &mut dst[a..], ldd, m, b - a, k, lhs, Operand { data: &rhs.data[a * rhs.cs..], ..rhs }, accumulate);
+        } else {
+            mkl_product(mkl, &mut dst[a * ldd..], ldd, b - a, n, k, Operand { data: &lhs.data[a * lhs.rs..], ..lhs }, rhs, accumulate);
+        }
+    }
 }
 
 /// `run(dst rows, row count, lhs rows)` on the whole product, or on one block of rows per thread
@@ -340,6 +365,29 @@ mod tests {
         mul(&mut out);
         assert!(recorded().is_none() && !RECORDING.load(Ordering::Relaxed));
         assert_eq!(out, vec![11.0; 6]);
+    }
+
+    /// Outputs long enough to be made in pieces (`mkl_in_pieces`, along columns and along rows),
+    /// with either operand transposed and accumulating, match a naive loop exactly (small
+    /// integers and halves: every sum is exact in f32).
+    #[test]
+    fn long_outputs_in_pieces_match_naive_loops() {
+        let k = 8;
+        for (m, n) in [(40, 7001), (7001, 40)] {
+            assert!(m * n > 8 * OUTPUT_PIECE, "the test must take the pieces path");
+            let a: Vec<f32> = (0..m * k).map(|i| (i % 7) as f32 - 3.0).collect();
+            let b: Vec<f32> = (0..k * n).map(|i| (i % 5) as f32 * 0.5).collect();
+            for (ta, tb) in [(false, false), (true, false), (false, true), (true, true)] {
+                let lhs = if ta { Operand { data: &a, rs: 1, cs: m } } else { Operand { data: &a, rs: k, cs: 1 } };
+                let rhs = if tb { Operand { data: &b, rs: 1, cs: k } } else { Operand { data: &b, rs: n, cs: 1 } };
+                let at = |i: usize, l: usize| if ta { a[l * m + i] } else { a[i * k + l] };
+                let bt = |l: usize, j: usize| if tb { b[j * k + l] } else { b[l * n + j] };
+                let mut out = vec![1.0f32; m * n];
+                product(&mut out, n, m, n, k, lhs, rhs, true, 1);
+                let want: Vec<f32> = (0..m * n).map(|ij| 1.0 + (0..k).map(|l| at(ij / n, l) * bt(l, ij % n)).sum::<f32>()).collect();
+                assert!(out == want, "{m}×{n}, transposed {ta}/{tb}: differs from the naive loop");
+            }
+        }
     }
 
     /// Whichever backend is active, products with transposed operands match a naive loop.
