@@ -2,7 +2,9 @@
 # The learner's arithmetic floor beside its measured update (`safethrow bench floor`), for each
 # algorithm on EPR (3 obstacles) and PFR-15, SAC on PFR grids 10/20/30, with MKL and with candle's
 # gemm, on one and two learner threads. Two passes; one JSON line per run into
-# results/bench/floor.jsonl. Run it on an idle machine (about 10 minutes).
+# results/bench/floor.jsonl (SAC-PFR15's lines keep their products, each with its time, and for
+# the direct convolution kernel's products also BLAS's time for them). Run it on an idle machine
+# (about 10 minutes).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --quiet
@@ -11,7 +13,9 @@ out=results/bench/floor.jsonl
 run() { # pass blas threads args...
   local pass=$1 blas=$2 threads=$3; shift 3
   SAFETHROW_BLAS=$blas ./target/release/safethrow bench floor "$@" --threads "$threads" --seconds 3 --json \
-    | python3 -c "import json,sys; d=json.load(sys.stdin); d['pass']=$pass; d.pop('products'); print(json.dumps(d))" >> "$out"
+    | python3 -c "import json,sys; d=json.load(sys.stdin); d['pass']=$pass
+if d['algo'] != 'sac' or d['input'].get('side') != 15: d.pop('products')
+print(json.dumps(d))" >> "$out"
 }
 for pass in 1 2; do
   for threads in 1 2; do
