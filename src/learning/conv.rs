@@ -12,6 +12,9 @@
 //! Column layout: row (b, y, x) of the output, column (ky·3 + kx)·C + c.
 //! With `bf16`, the images, weights and output gradients are rounded to bf16 once per pass and
 //! the columns built from them, so every product reads bf16 operands (f32 accumulation).
+//! In f32, where `conv_direct`'s kernels cover the layer (AVX2 + FMA, channels in whole
+//! sixteens: PFR's second layer), they make all three products straight from the images and no
+//! columns are built; the blocks, threads and ReLU mask stay as here.
 use super::blas::{self, Bf16Kernel, DirectConv, Operand, ProductShape, to_bf16, to_bf16_into};
 use super::conv_direct::{self, Geometry};
 use super::inplace::{candle_err, slice as f32_slice, with_data};
