@@ -2,10 +2,10 @@
 //! `conv`'s im2col path, read straight from the NHWC images instead of from a column matrix.
 //!
 //! Why: the second PFR convolution's products (30976 × 144 · 144 × 32 at grid 15) are long and
-//! thin, and MKL runs them at 50–70 % of its square-product speed after we have paid for the
-//! columns (im2col, and col2im in the backward). Their weights (144 × 32 floats, 18 KB) fit in
-//! the L1 cache, so a register tile that broadcasts image values and streams weight rows keeps
-//! both FMA units busy without packing anything.
+//! thin; MKL made them at 71–80 GFLOP/s on a quiet Zen 3 and 48–74 under load, and only after
+//! we had paid for the columns (im2col, and col2im in the backward). Their weights (144 × 32
+//! floats, 18 KB) fit in the L1 cache, so a register tile that broadcasts image values and
+//! streams weight rows keeps both FMA units busy without packing anything (77–93 GFLOP/s there).
 //!
 //! Tiles: 6 output pixels × 16 channels (12 accumulators) for the forward and dx, 6 weight rows ×
 //! 16 channels for dW. Every pixel of a tile has its own patch pointer, so tiles run across
@@ -60,7 +60,7 @@ impl Geometry {
     /// Whether these kernels run here for this layer: an x86-64 CPU with AVX2 and FMA, and input
     /// and output channels in whole tiles of 16 (a dx tile is 16 consecutive columns, written
     /// back as one run of the image, and 9c columns are whole dW tiles of 6). The first PFR layer
-    /// (one input channel, 9 columns) is left to im2col and BLAS, which run it faster.
+    /// (one input channel, 9 columns) is left to im2col and BLAS, which ran it faster when timed.
     pub fn supported(&self) -> bool {
         cpu_has_kernels() && self.o.is_multiple_of(NR) && self.c.is_multiple_of(NR) && self.h >= K && self.w >= K
     }
