@@ -9,7 +9,7 @@ use super::bench_learner::{LearnerBench, bench_learner, random_terminal_buffer};
 use crate::config::Config;
 use crate::learning::agent::Agent;
 use crate::learning::blas::{self, DirectConv, Operand, ProductShape, record_products};
-use crate::learning::conv::{K, out_side};
+use crate::learning::conv::{K, out_side, thread_ranges};
 use crate::learning::conv_direct::{self, Geometry};
 use crate::learning::nets::InputSpec;
 use anyhow::Result;
@@ -110,7 +110,7 @@ fn time_direct(shape: &ProductShape, conv: DirectConv) -> Result<f64> {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
     let mut random = |n: usize| -> Vec<f32> { (0..n).map(|_| rng.gen_range(-1.0..1.0)).collect() };
     let (x, wt, bias, grad) = (random(images * h * w * c), random(k * o), random(o), random(pixels * o));
-    let shares: Vec<_> = (0..threads).map(|t| t * images / threads..(t + 1) * images / threads).collect();
+    let shares = thread_ranges(images, threads);
     let mut outs: Vec<Vec<f32>> = shares.iter().map(|r| vec![0.0f32; if dx_pass { r.len() * h * w * c } else if dw_pass { k * o } else { r.len() * per_image * o }]).collect();
     let mut db = vec![vec![0.0f32; o]; threads];
     let t = best_ms(|| {

@@ -203,8 +203,9 @@ pub fn product(dst: &mut [f32], ldd: usize, m: usize, n: usize, k: usize, lhs: O
 
 /// Products with a short inner dimension and an output far beyond L2 (the PFR networks' dense
 /// layer after the convolutions: dx is 256 × 3872 and dW 3872 × 256, both from k = 256) are made
-/// in pieces of about this many outputs. MKL made them at 53–60 GFLOP/s whole and ~70 in pieces
-/// of 32 K outputs, what it makes a 256³ product at (Zen 3, 2026-12-18, `bench floor`).
+/// in pieces of about this many outputs, so each piece's output stays in L2. (A one-off timing on
+/// the Zen 3 VM, not kept in the repo, had MKL faster in pieces; `bench floor` lists the pieces'
+/// speed today, and `scripts/bench_ab.sh` measured it together with the direct convolutions.)
 const OUTPUT_PIECE: usize = 32 * 1024;
 
 /// `mkl_product`, in pieces of columns (or rows, whichever side is longer) when k is at most 512
@@ -247,6 +248,16 @@ fn split_rows<T: Sync>(dst: &mut [f32], ldd: usize, m: usize, n: usize, k: usize
             s.spawn(move |_| run(mine, mr, lhs));
         }
     });
+}
+
+/// dst += the sum of the rows of `rows` (row length dst.len()): a bias gradient from the output
+/// gradient's rows.
+pub fn add_row_sums(dst: &mut [f32], rows: &[f32]) {
+    for row in rows.chunks_exact(dst.len()) {
+        for (d, v) in dst.iter_mut().zip(row) {
+            *d += v;
+        }
+    }
 }
 
 /// f32 to bf16, rounding to nearest even (NaN stays NaN).

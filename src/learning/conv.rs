@@ -89,7 +89,7 @@ pub struct Conv3x3 {
 }
 
 /// Splits `b` images into one contiguous range per thread (static, so reproducible).
-fn thread_ranges(b: usize, threads: usize) -> Vec<Range<usize>> {
+pub fn thread_ranges(b: usize, threads: usize) -> Vec<Range<usize>> {
     let t = threads.clamp(1, b.max(1));
     (0..t).map(|i| i * b / t..(i + 1) * b / t).collect()
 }
@@ -268,11 +268,7 @@ impl Conv3x3 {
                             blas::product(&mut dw, o, k, o, rows, Operand { data: &cols, rs: 1, cs: k }, Operand { data: &gm, rs: o, cs: 1 }, true, 1);
                         }
                     }
-                    for r in gm.chunks_exact(o) {
-                        for (d, v) in db.iter_mut().zip(r) {
-                            *d += v;
-                        }
-                    }
+                    blas::add_row_sums(&mut db, &gm);
                 }
                 let dx_block = &mut dx[if want_dx { j * per_block * row..(j * per_block + nb) * row } else { 0..0 }];
                 if let (Some(geo), true) = (&direct, want_dx) {

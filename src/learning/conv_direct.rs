@@ -110,11 +110,7 @@ pub fn weight_grad(g: &Geometry, images: usize, x: &[f32], grad: &[f32], dw: &mu
     unsafe {
         avx2::weight_grad(g, images, x, grad, dw)
     }
-    for r in grad[..images * g.pixels() * g.o].chunks_exact(g.o) {
-        for (d, v) in db.iter_mut().zip(r) {
-            *d += v;
-        }
-    }
+    super::blas::add_row_sums(db, &grad[..images * g.pixels() * g.o]);
 }
 
 /// dx(patch(q)) += g(q)·Wᵀ over the images' output pixels; `wt` is W transposed, [o, 9c].

@@ -4,7 +4,7 @@
 //! gradient; this one skips dx when x is data and dW, db when the weights are a detached view
 //! (the actor loss reads the critic that way), which halves the critic's share of that loss.
 //! With `bf16`, its three products read bf16 copies of their operands (f32 accumulation).
-use super::blas::{Operand, matmul_in};
+use super::blas::{self, Operand, matmul_in};
 use super::inplace::{candle_err, slice, with_data};
 use super::param_grads;
 use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
@@ -77,11 +77,7 @@ impl CustomOp3 for LinearOp {
             Some(Tensor::from_vec(dw, (fan_in, fan_out), dev)?)
         };
         let mut db = vec![0.0f32; fan_out];
-        for row in g.chunks_exact(fan_out) {
-            for (d, v) in db.iter_mut().zip(row) {
-                *d += v;
-            }
-        }
+        blas::add_row_sums(&mut db, &g);
         let db = if param_grads::write_slice(b, &db)? { None } else { Some(Tensor::from_vec(db, fan_out, dev)?) };
         Ok((dx, dw, db))
     }
