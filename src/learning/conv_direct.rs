@@ -144,6 +144,13 @@ mod avx2 {
     use super::{Geometry, MR, NR};
     use std::arch::x86_64::*;
 
+    /// dst[0..16] += a tile row's two accumulators.
+    #[inline(always)]
+    unsafe fn add_into(dst: *mut f32, acc: &[__m256; 2]) {
+        _mm256_storeu_ps(dst, _mm256_add_ps(_mm256_loadu_ps(dst), acc[0]));
+        _mm256_storeu_ps(dst.add(8), _mm256_add_ps(_mm256_loadu_ps(dst.add(8)), acc[1]));
+    }
+
     /// Patch starts of MR consecutive output pixels from q.
     fn bases<const R: usize>(g: &Geometry, q: usize) -> [usize; R] {
         std::array::from_fn(|i| g.base(q + i))
@@ -227,9 +234,7 @@ mod avx2 {
                 }
             }
             for (i, acc) in acc.iter().enumerate() {
-                let dst = dw.as_mut_ptr().add((k0 + i) * o + n0);
-                _mm256_storeu_ps(dst, _mm256_add_ps(_mm256_loadu_ps(dst), acc[0]));
-                _mm256_storeu_ps(dst.add(8), _mm256_add_ps(_mm256_loadu_ps(dst.add(8)), acc[1]));
+                add_into(dw.as_mut_ptr().add((k0 + i) * o + n0), acc);
             }
         }
     }
@@ -266,9 +271,7 @@ mod avx2 {
                 }
             }
             for (i, acc) in acc.iter().enumerate() {
-                let dst = dx.as_mut_ptr().add(bases[i] + offs[k0]);
-                _mm256_storeu_ps(dst, _mm256_add_ps(_mm256_loadu_ps(dst), acc[0]));
-                _mm256_storeu_ps(dst.add(8), _mm256_add_ps(_mm256_loadu_ps(dst.add(8)), acc[1]));
+                add_into(dx.as_mut_ptr().add(bases[i] + offs[k0]), acc);
             }
         }
     }
