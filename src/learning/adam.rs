@@ -3,7 +3,7 @@
 //! save. It owns its parameters' gradient buffers (`param_grads`), which the fused layers write.
 use super::param_grads::ParamGrads;
 use super::params::ParamSet;
-use super::{blas, inplace};
+use super::{blas, inplace, wide};
 use rayon::prelude::*;
 use anyhow::{Context, Result};
 use candle_core::backprop::GradStore;
@@ -15,6 +15,37 @@ const BETA2: f64 = 0.999;
 const EPS: f64 = 1e-8;
 /// Parameters per piece when a large tensor's step is shared over the learner's threads.
 const PAR_CHUNK: usize = 64 * 1024;
+
+/// One step's scalars, shared by every element.
+#[derive(Clone, Copy)]
+struct StepConstants {
+    step_size: f32,
+    bc2_sqrt: f32,
+    b1: f32,
+    b2: f32,
+    eps: f32,
+}
+
+impl StepConstants {
+    fn new(lr: f64, step: u64) -> Self {
+        let bc1 = 1.0 - BETA1.powi(step as i32);
+        let bc2 = 1.0 - BETA2.powi(step as i32);
+        Self { step_size: (lr / bc1) as f32, bc2_sqrt: bc2.sqrt() as f32, b1: BETA1 as f32, b2: BETA2 as f32, eps: EPS as f32 }
+    }
+
+    /// torch's update, element by element: m ← β₁m + (1−β₁)g, v ← β₂v + (1−β₂)g²,
+    /// θ ← θ − step·m / (√v / √(1−β₂ᵗ) + ε).
+    #[inline(always)]
+    fn step(self, theta: &mut [f32], m: &mut [f32], v: &mut [f32], g: &[f32]) {
+        let Self { step_size, bc2_sqrt, b1, b2, eps } = self;
+        // Zipped iterators carry no bounds checks, so this loop vectorises.
+        for (((t, m), v), &g) in theta.iter_mut().zip(m.iter_mut()).zip(v.iter_mut()).zip(g) {
+            *m = b1 * *m + (1.0 - b1) * g;
+            *v = b2 * *v + (1.0 - b2) * g * g;
+            *t -= step_size * *m / (v.sqrt() / bc2_sqrt + eps);
+        }
+    }
+}
 
 pub struct Adam {
     pub lr: f64,
@@ -43,11 +74,7 @@ impl Adam {
     /// its value and moments, as torch skips parameters whose grad is None).
     fn step(&mut self, params: &ParamSet, grads: &GradStore) -> Result<()> {
         self.step += 1;
-        let bc1 = 1.0 - BETA1.powi(self.step as i32);
-        let bc2 = 1.0 - BETA2.powi(self.step as i32);
-        let step_size = (self.lr / bc1) as f32;
-        let bc2_sqrt = bc2.sqrt() as f32;
-        let (b1, b2, eps) = (BETA1 as f32, BETA2 as f32, EPS as f32);
+        let k = StepConstants::new(self.lr, self.step);
         if let Some(seen) = self.last_grads.as_mut() {
             seen.clear();
         }
@@ -71,20 +98,12 @@ impl Adam {
             }
             anyhow::ensure!(g.len() == m.len() && var.elem_count() == m.len(), "gradient and parameter sizes differ");
             inplace::rewrite(var.as_tensor(), |theta| {
-                let step = |theta: &mut [f32], m: &mut [f32], v: &mut [f32], g: &[f32]| {
-                    // Zipped iterators carry no bounds checks, so this loop vectorises.
-                    for (((t, m), v), &g) in theta.iter_mut().zip(m.iter_mut()).zip(v.iter_mut()).zip(g) {
-                        *m = b1 * *m + (1.0 - b1) * g;
-                        *v = b2 * *v + (1.0 - b2) * g * g;
-                        *t -= step_size * *m / (v.sqrt() / bc2_sqrt + eps);
-                    }
-                };
                 // Element by element, so splitting it over the learner's threads changes no bit.
                 if blas::threads() > 1 && theta.len() >= 2 * PAR_CHUNK {
                     let parts = theta.par_chunks_mut(PAR_CHUNK).zip(m.par_chunks_mut(PAR_CHUNK)).zip(v.par_chunks_mut(PAR_CHUNK)).zip(g.par_chunks(PAR_CHUNK));
-                    parts.for_each(|(((t, m), v), g)| step(t, m, v, g));
+                    parts.for_each(|(((t, m), v), g)| wide::run(|| k.step(t, m, v, g)));
                 } else {
-                    step(theta, m, v, g);
+                    wide::run(|| k.step(theta, m, v, g));
                 }
             })?;
         }

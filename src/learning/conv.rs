@@ -18,7 +18,7 @@
 use super::blas::{self, Bf16Kernel, DirectConv, Operand, ProductShape, to_bf16, to_bf16_into};
 use super::conv_direct::{self, Geometry};
 use super::inplace::{candle_err, slice as f32_slice, with_data};
-use super::param_grads;
+use super::{param_grads, wide};
 use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
 use std::ops::Range;
 
@@ -172,11 +172,7 @@ impl CustomOp3 for Conv3x3 {
                         blas::product(yb, o, rows, o, k, Operand { data: &cols, rs: k, cs: 1 }, Operand { data: wt, rs: o, cs: 1 }, false, 1);
                     }
                 }
-                for r in yb.chunks_exact_mut(o) {
-                    for (v, bv) in r.iter_mut().zip(bias) {
-                        *v = if self.relu { (*v + bv).max(0.0) } else { *v + bv };
-                    }
-                }
+                wide::run(|| yb.chunks_exact_mut(o).for_each(|r| wide::add_bias(r, bias, self.relu)));
             }
         };
         split_run(&mut y, out_row, &ranges, run);
@@ -247,9 +243,12 @@ impl Conv3x3 {
                 let nb = per_block.min(range.end - n0);
                 let rows = nb * out_row / o;
                 let span = n0 * out_row..(n0 + nb) * out_row;
-                // ReLU passes the gradient where its output was positive (a select, not a branch).
                 gm.clear();
-                gm.extend(g[span.clone()].iter().zip(&yv[span]).map(|(g, y)| if !self.relu || *y > 0.0 { *g } else { 0.0 }));
+                if self.relu {
+                    wide::run(|| wide::relu_masked_into(&mut gm, &g[span.clone()], &yv[span]));
+                } else {
+                    gm.extend_from_slice(&g[span]);
+                }
                 if half.is_some() {
                     to_bf16_into(&gm, &mut gm16);
                 }
@@ -292,12 +291,10 @@ impl Conv3x3 {
         let partials = partials.into_inner().unwrap_or_else(|e| e.into_inner());
         let (mut dw, mut db) = (vec![0.0f32; k * o], vec![0.0f32; o]);
         for (pw, pb) in &partials {
-            for (d, v) in dw.iter_mut().zip(pw) {
-                *d += v;
-            }
-            for (d, v) in db.iter_mut().zip(pb) {
-                *d += v;
-            }
+            wide::run(|| {
+                wide::add_assign(&mut dw, pw);
+                wide::add_assign(&mut db, pb);
+            });
         }
         (want_dx.then_some(dx), Some((dw, db)))
     }

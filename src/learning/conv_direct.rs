@@ -62,18 +62,7 @@ impl Geometry {
     /// back as one run of the image, and 9c columns are whole dW tiles of 6). The first PFR layer
     /// (one input channel, 9 columns) is left to im2col and BLAS, which ran it faster when timed.
     pub fn supported(&self) -> bool {
-        cpu_has_kernels() && self.o.is_multiple_of(NR) && self.c.is_multiple_of(NR) && self.h >= K && self.w >= K
-    }
-}
-
-fn cpu_has_kernels() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
+        super::wide::avx2_fma() && self.o.is_multiple_of(NR) && self.c.is_multiple_of(NR) && self.h >= K && self.w >= K
     }
 }
 

@@ -6,7 +6,7 @@
 //! With `bf16`, its three products read bf16 copies of their operands (f32 accumulation).
 use super::blas::{self, Operand, matmul_in};
 use super::inplace::{candle_err, slice, with_data};
-use super::param_grads;
+use super::{param_grads, wide};
 use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
 
 #[derive(Debug, Clone, Copy)]
@@ -28,33 +28,21 @@ impl CustomOp3 for LinearOp {
         let (x, w, b) = (slice(xs, xl, "x")?, slice(ws, wl, "W")?, slice(bs, bl, "b")?);
         let mut y = vec![0.0f32; rows * fan_out];
         matmul_in(self.bf16, &mut y, rows, fan_out, fan_in, Operand { data: x, rs: fan_in, cs: 1 }, Operand { data: w, rs: fan_out, cs: 1 }, false).map_err(candle_err)?;
-        for row in y.chunks_exact_mut(fan_out) {
-            for (v, bias) in row.iter_mut().zip(b) {
-                *v += bias;
-            }
-            if self.relu {
-                for v in row.iter_mut() {
-                    *v = v.max(0.0);
-                }
-            }
-        }
+        wide::run(|| y.chunks_exact_mut(fan_out).for_each(|row| wide::add_bias(row, b, self.relu)));
         Ok((CpuStorage::F32(y), Shape::from((rows, fan_out))))
     }
 
     fn bwd(&self, x: &Tensor, w: &Tensor, b: &Tensor, res: &Tensor, grad: &Tensor) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
         let (rows, fan_in) = x.dims2()?;
         let fan_out = w.dim(1)?;
-        let mut g = with_data(grad, |g| Ok(g.to_vec()))?;
-        if self.relu {
-            // ReLU passes the gradient where its output was positive.
-            with_data(res, |y| {
-                // A select, not a branch: this loop runs over every activation of every update.
-                for (gv, yv) in g.iter_mut().zip(y) {
-                    *gv = if *yv > 0.0 { *gv } else { 0.0 };
-                }
-                Ok(())
-            })?;
-        }
+        let g = with_data(grad, |g| match self.relu {
+            false => Ok(g.to_vec()),
+            true => with_data(res, |y| {
+                let mut masked = Vec::with_capacity(g.len());
+                wide::run(|| wide::relu_masked_into(&mut masked, g, y));
+                Ok(masked)
+            }),
+        })?;
         let dev = x.device();
         let dx = if x.track_op() {
             let mut dx = vec![0.0f32; rows * fan_in];

@@ -19,3 +19,4 @@ pub mod policy;
 pub mod precision;
 pub mod sac;
 pub mod td3;
+pub mod wide;

@@ -79,7 +79,7 @@ pub fn write(w: &Tensor, f: impl FnOnce(&mut [f32], bool) -> candle_core::Result
 pub fn write_slice(w: &Tensor, g: &[f32]) -> candle_core::Result<bool> {
     write(w, |dst, accumulate| {
         if accumulate {
-            dst.iter_mut().zip(g).for_each(|(d, v)| *d += v);
+            super::wide::run(|| super::wide::add_assign(dst, g));
         } else {
             dst.copy_from_slice(g);
         }

@@ -112,13 +112,20 @@ impl ParamSet {
     }
 }
 
+#[inline(always)]
+fn average_into(target: &mut [f32], online: &[f32], keep: f32, take: f32) {
+    for (t, o) in target.iter_mut().zip(online) {
+        *t = keep * *t + take * o;
+    }
+}
+
 /// Polyak averaging, target ← (1 − τ)·target + τ·online, as Stable-Baselines3's polyak_update.
 /// In place: the targets are deep copies nothing else holds (see `snapshot`).
 pub fn polyak(target: &mut [Tensor], online: &[Tensor], tau: f64) -> Result<()> {
     let (keep, take) = ((1.0 - tau) as f32, tau as f32);
     for (t, o) in target.iter_mut().zip(online) {
         anyhow::ensure!(t.elem_count() == o.elem_count(), "polyak: target and online sizes differ");
-        super::inplace::read(o, |o| super::inplace::rewrite(t, |t| t.iter_mut().zip(o).for_each(|(t, o)| *t = keep * *t + take * o)))??;
+        super::inplace::read(o, |o| super::inplace::rewrite(t, |t| super::wide::run(|| average_into(t, o, keep, take))))??;
     }
     Ok(())
 }
