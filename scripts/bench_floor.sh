@@ -30,10 +30,10 @@ done
 python3 - "$out" <<'PY'
 import json, sys
 rows = [json.loads(l) for l in open(sys.argv[1])]
-print(f"{'algo':5} {'input':28} {'blas':5} {'thr':>3} {'GFLOP':>6} {'floor ms':>9} {'bf16 floor':>10} {'update ms':>9} {'ratio':>6}  pass")
+print(f"{'algo':5} {'input':28} {'blas':5} {'thr':>3} {'GFLOP':>6} {'floor ms':>9} {'bf16 floor':>10} {'update ms':>9} {'ratio':>6} {'best win':>8} {'ratio':>6}  pass")
 for r in rows:
     i = r['input']
     name = f"EPR {i['dim']}" if i['kind'] == 'flat' else f"PFR {i['side']}x{i['side']}"
     bf16 = f"{r['floor_bf16_ms']:10.2f}" if r.get('floor_bf16_ms') is not None else f"{'-':>10}"
-    print(f"{r['algo']:5} {name:28} {r['blas']:5} {r['threads']:>3} {r['gflop_per_update']:6.2f} {r['floor_ms']:9.2f} {bf16} {r['measured_ms']:9.2f} {r['measured_over_floor']:6.2f}  {r['pass']}")
+    print(f"{r['algo']:5} {name:28} {r['blas']:5} {r['threads']:>3} {r['gflop_per_update']:6.2f} {r['floor_ms']:9.2f} {bf16} {r['measured_ms']:9.2f} {r['measured_over_floor']:6.2f} {r['learner']['best_window_ms']:8.2f} {r['best_window_over_floor']:6.2f}  {r['pass']}")
 PY

@@ -169,6 +169,10 @@ fn bench_learner_reports_updates_per_second() {
         assert_eq!(v["threads"], 1);
         assert!(v["blas"] == "mkl" || v["blas"] == "gemm");
         assert_eq!(v["batch_size"], 100);
+        // Windows of whole actor cycles: TD3 steps its actor every 2nd update, 4 cycles each.
+        assert_eq!(v["updates"].as_u64().unwrap() % 8, 0, "{json}");
+        let (best, median, mean) = (v["best_window_ms"].as_f64().unwrap(), v["median_window_ms"].as_f64().unwrap(), v["ms_per_update"].as_f64().unwrap());
+        assert!(0.0 < best && best <= median && best <= mean, "{json}");
     }
     assert_fails_naming(&["bench", "learner", "--seconds", "0"], "--seconds");
 }
@@ -192,6 +196,8 @@ fn bench_floor_sums_the_updates_products() {
     // conv1 as im2col at batch 256: (256·8·8) × 9 · 9 × 16, forward.
     assert!(products.iter().any(|p| p["shape"]["m"] == 256 * 64 && p["shape"]["k"] == 9 && p["shape"]["n"] == 16), "{json}");
     assert!(v["measured_ms"].as_f64().unwrap() > 0.0 && v["floor_ms"].as_f64().unwrap() > 0.0);
+    let best_ratio = v["learner"]["best_window_ms"].as_f64().unwrap() / v["floor_ms"].as_f64().unwrap();
+    assert!((v["best_window_over_floor"].as_f64().unwrap() - best_ratio).abs() < 1e-9, "{json}");
 }
 
 /// `learner.precision: bf16` trains where the CPU has bf16 instructions (and the run's config

@@ -209,8 +209,8 @@ pub fn run(cfg: Config, what: What) -> Result<()> {
                 print_json(&r)
             } else {
                 say!(
-                    "{} {:?} batch {}: {:.1} updates/s ({:.2} ms/update) on {} threads, {} products; actor {} and critic {} parameters",
-                    r.algo, r.input, r.batch_size, r.updates_per_s, r.ms_per_update, r.threads, r.blas, r.parameters_actor, r.parameters_critic
+                    "{} {:?} batch {}: {:.1} updates/s ({:.2} ms/update; median window {:.2}, best {:.2}) on {} threads, {} products; actor {} and critic {} parameters",
+                    r.algo, r.input, r.batch_size, r.updates_per_s, r.ms_per_update, r.median_window_ms, r.best_window_ms, r.threads, r.blas, r.parameters_actor, r.parameters_critic
                 )
             }
         }
@@ -249,8 +249,8 @@ pub fn run(cfg: Config, what: What) -> Result<()> {
                 return print_json(&r);
             }
             say!(
-                "{} {:?} batch {} ({} products, {} threads): {} products of {:.2} GFLOP per update take {:.2} ms at best; the update takes {:.2} ms: {:.2}× its floor",
-                r.algo, r.input, r.batch_size, r.blas, r.threads, r.products_per_update, r.gflop_per_update, r.floor_ms, r.measured_ms, r.measured_over_floor
+                "{} {:?} batch {} ({} products, {} threads): {} products of {:.2} GFLOP per update take {:.2} ms at best; the update takes {:.2} ms on average, {:.2}× its floor, and {:.2} ms in its best window, {:.2}×",
+                r.algo, r.input, r.batch_size, r.blas, r.threads, r.products_per_update, r.gflop_per_update, r.floor_ms, r.measured_ms, r.measured_over_floor, r.learner.best_window_ms, r.best_window_over_floor
             )?;
             match r.floor_bf16_ms {
                 Some(f) => say!("  from bf16 operands (MKL's bf16 product, f32 accumulation) the products would take {f:.2} ms")?,

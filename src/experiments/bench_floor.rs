@@ -2,10 +2,11 @@
 //! with every matrix product it makes recorded (shape, operand layout and the pieces it is made
 //! in, `blas::record_products`); each distinct product is then timed alone, made the same way on
 //! the same backend and thread count, best of many calls, and the floor is the sum over the
-//! update's products. Beside it, the measured update
-//! (`bench learner`'s loop), so the ratio says how far the rest of the update (element-wise ops,
-//! allocation, im2col copies, Adam) keeps it from the products alone.
-use super::bench_learner::{LearnerBench, bench_learner, random_terminal_buffer};
+//! update's products. Beside it, the measured update (`bench learner`'s loop), so the ratio
+//! says how far the rest of the update (element-wise ops, allocation, im2col copies, Adam, and
+//! the products' cold caches) keeps it from the products alone. The products and the update
+//! are timed in alternating rounds, as this VM's speed drifts by 10 % and more over a minute.
+use super::bench_learner::{LearnerBench, LearnerTimer, random_terminal_buffer};
 use crate::config::Config;
 use crate::learning::agent::Agent;
 use crate::learning::blas::{self, DirectConv, Operand, ProductShape, record_products};
@@ -18,8 +19,10 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-/// Each product is timed for at least this long (s), best call kept.
-const TIME_PER_PRODUCT: f64 = 0.15;
+/// Each product is timed for at least this long (s) in each round, best call kept.
+const TIME_PER_PRODUCT: f64 = 0.05;
+/// Rounds of timing every product and then the update (`seconds / ROUNDS` each).
+const ROUNDS: usize = 3;
 
 #[derive(Debug, Clone, Serialize)]
 pub struct ProductTime {
@@ -49,8 +52,11 @@ pub struct FloorReport {
     pub floor_ms: f64,
     /// The same with every product from bf16 operands (MKL only): what mixed precision could reach.
     pub floor_bf16_ms: Option<f64>,
+    /// The update's mean over the run, over the floor.
     pub measured_ms: f64,
     pub measured_over_floor: f64,
+    /// Its fastest window over the floor: best time against best times.
+    pub best_window_over_floor: f64,
     pub products: Vec<ProductTime>,
     pub learner: LearnerBench,
 }
@@ -184,20 +190,34 @@ pub fn bench_floor(cfg: &Config, input: InputSpec, threads: usize, seconds: f64)
     for s in &shapes {
         *counts.entry(*s).or_default() += 1;
     }
-    // Two updates were recorded: the per-update floor and FLOPs are half their sums.
-    let products: Vec<ProductTime> = counts
+    let mut products: Vec<ProductTime> = counts
         .into_iter()
-        .map(|(shape, count)| {
-            let best_ms = time_product(&shape, false)?;
-            let best_bf16_ms = blas::has_bf16().then(|| time_product(&shape, true)).transpose()?;
-            let blas_ms = shape.direct.map(|_| time_blas_product(&shape, false)).transpose()?;
-            Ok(ProductTime { shape, count, best_ms, gflop_per_s: shape.flops() / (best_ms * 1e6), best_bf16_ms, blas_ms })
-        })
-        .collect::<Result<_>>()?;
+        .map(|(shape, count)| ProductTime { shape, count, best_ms: f64::INFINITY, gflop_per_s: 0.0, best_bf16_ms: None, blas_ms: None })
+        .collect();
+    // The machine's speed drifts over tens of seconds: rounds of every product, then the
+    // update, sample both over the same span, and each product keeps its best call.
+    let mut learner = LearnerTimer::new(cfg, input)?;
+    let min = |a: Option<f64>, b: f64| Some(a.map_or(b, |a| a.min(b)));
+    for _ in 0..ROUNDS {
+        for p in &mut products {
+            p.best_ms = p.best_ms.min(time_product(&p.shape, false)?);
+            if blas::has_bf16() {
+                p.best_bf16_ms = min(p.best_bf16_ms, time_product(&p.shape, true)?);
+            }
+            if p.shape.direct.is_some() {
+                p.blas_ms = min(p.blas_ms, time_blas_product(&p.shape, false)?);
+            }
+        }
+        learner.run(seconds / ROUNDS as f64)?;
+    }
+    for p in &mut products {
+        p.gflop_per_s = p.shape.flops() / (p.best_ms * 1e6);
+    }
+    let learner = learner.report(threads);
+    // Two updates were recorded: the per-update floor and FLOPs are half their sums.
     let floor_ms = products.iter().map(|p| p.count as f64 * p.best_ms).sum::<f64>() / 2.0;
     let floor_bf16_ms = products.iter().map(|p| p.best_bf16_ms.map(|t| p.count as f64 * t)).sum::<Option<f64>>().map(|t| t / 2.0);
     let gflop_per_update = products.iter().map(|p| p.count as f64 * p.shape.flops()).sum::<f64>() / 2.0 / 1e9;
-    let learner = bench_learner(cfg, input, threads, seconds)?;
     Ok(FloorReport {
         algo: cfg.learner.algo.name(),
         input,
@@ -210,6 +230,7 @@ pub fn bench_floor(cfg: &Config, input: InputSpec, threads: usize, seconds: f64)
         floor_bf16_ms,
         measured_ms: learner.ms_per_update,
         measured_over_floor: learner.ms_per_update / floor_ms,
+        best_window_over_floor: learner.best_window_ms / floor_ms,
         products,
         learner,
     })
