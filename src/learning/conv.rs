@@ -144,7 +144,33 @@ impl CustomOp3 for Conv3x3 {
         if row != self.in_row() || k != K * K * self.c || bl.dims() != [o] {
             candle_core::bail!("conv3x3 on {}×{}×{}: x {:?}, W {:?}, b {:?} do not fit", self.h, self.w, self.c, xl.dims(), wl.dims(), bl.dims());
         }
-        let (x, wt, bias) = (f32_slice(xs, xl, "x")?, f32_slice(ws, wl, "W")?, f32_slice(bs, bl, "b")?);
+        let y = self.forward_slices(f32_slice(xs, xl, "x")?, f32_slice(ws, wl, "W")?, f32_slice(bs, bl, "b")?, b, o)?;
+        Ok((CpuStorage::F32(y), Shape::from((b, self.out_row(o)))))
+    }
+
+    fn bwd(&self, x: &Tensor, w: &Tensor, bias: &Tensor, res: &Tensor, grad: &Tensor) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
+        let (dx, dw, db) = with_data(x, |xv| with_data(res, |yv| with_data(grad, |gv| self.backward_slices(xv, w, bias, yv, gv, x.track_op()))))?;
+        let dx = dx.map(|dx| Tensor::from_vec(dx, x.dims(), x.device())).transpose()?;
+        Ok((dx, dw, db))
+    }
+}
+
+type WeightGrads = (Vec<f32>, Vec<f32>);
+
+/// A pass's operands rounded to bf16 once, with the kernel that reads them.
+struct Half {
+    kernel: Bf16Kernel,
+    x: Vec<u16>,
+    w: Vec<u16>,
+}
+
+impl Conv3x3 {
+    /// y = act(conv(x, W) + b) for `b` images and `o` output channels, [B, h'·w'·o].
+    pub fn forward_slices(&self, x: &[f32], wt: &[f32], bias: &[f32], b: usize, o: usize) -> candle_core::Result<Vec<f32>> {
+        let (row, k) = (self.in_row(), K * K * self.c);
+        if x.len() != b * row || wt.len() != k * o || bias.len() != o {
+            candle_core::bail!("conv3x3 on {}×{}×{}: {} image values for {b} images, {} weights and {} biases for {o} channels", self.h, self.w, self.c, x.len(), wt.len(), bias.len());
+        }
         self.record(b, o, [true, false, false]);
         let (per_block, threads) = self.plan(b, o);
         let out_row = self.out_row(o);
@@ -176,43 +202,33 @@ impl CustomOp3 for Conv3x3 {
             }
         };
         split_run(&mut y, out_row, &ranges, run);
-        Ok((CpuStorage::F32(y), Shape::from((b, out_row))))
+        Ok(y)
     }
 
-    fn bwd(&self, x: &Tensor, w: &Tensor, bias: &Tensor, res: &Tensor, grad: &Tensor) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
-        let (b, row) = x.dims2()?;
+    /// The backward from the images x, the output y and its gradient: dx when `want_dx`; dW and
+    /// db when `w` tracks gradients, into the update's buffers when a `ParamGrads` backward runs
+    /// (then None), else as tensors for candle.
+    #[allow(clippy::type_complexity)]
+    pub fn backward_slices(&self, xv: &[f32], w: &Tensor, bias: &Tensor, yv: &[f32], gv: &[f32], want_dx: bool) -> candle_core::Result<(Option<Vec<f32>>, Option<Tensor>, Option<Tensor>)> {
         let (k, o) = w.dims2()?;
-        let (want_dw, want_dx) = (w.track_op(), x.track_op());
+        let b = xv.len() / self.in_row();
+        let want_dw = w.track_op();
         if !want_dw && !want_dx {
             return Ok((None, None, None));
         }
         self.record(b, o, [false, want_dw, want_dx]);
-        let (dx, dw) = with_data(x, |xv| {
-            with_data(w, |wv| {
-                let half = self.half(if want_dw { xv } else { &[] }, wv).map_err(candle_err)?;
-                with_data(res, |yv| with_data(grad, |gv| Ok(self.backward(xv, wv, yv, gv, (b, k, o), want_dw, want_dx, half.as_ref()))))
-            })
+        let (dx, dw) = with_data(w, |wv| {
+            let half = self.half(if want_dw { xv } else { &[] }, wv).map_err(candle_err)?;
+            Ok(self.backward(xv, wv, yv, gv, (b, k, o), want_dw, want_dx, half.as_ref()))
         })?;
-        let dev = x.device();
-        let dx = dx.map(|dx| Tensor::from_vec(dx, (b, row), dev)).transpose()?;
         let Some((dw, db)) = dw else { return Ok((dx, None, None)) };
         // Into the update's gradient buffers when one runs (see `param_grads`).
+        let dev = w.device();
         let dw = if param_grads::write_slice(w, &dw)? { None } else { Some(Tensor::from_vec(dw, (k, o), dev)?) };
         let db = if param_grads::write_slice(bias, &db)? { None } else { Some(Tensor::from_vec(db, o, dev)?) };
         Ok((dx, dw, db))
     }
-}
 
-type WeightGrads = (Vec<f32>, Vec<f32>);
-
-/// A pass's operands rounded to bf16 once, with the kernel that reads them.
-struct Half {
-    kernel: Bf16Kernel,
-    x: Vec<u16>,
-    w: Vec<u16>,
-}
-
-impl Conv3x3 {
     /// The images and weights in bf16 when this layer runs in bf16 (an error where MKL's bf16
     /// product is absent), else None.
     fn half(&self, x: &[f32], w: &[f32]) -> anyhow::Result<Option<Half>> {

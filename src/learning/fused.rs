@@ -15,6 +15,59 @@ pub struct LinearOp {
     pub bf16: bool,
 }
 
+impl LinearOp {
+    /// y = act(x·W + b) for x [rows, fan_in] and W [fan_in, fan_out].
+    pub fn forward_slices(&self, x: &[f32], w: &[f32], b: &[f32], rows: usize, fan_in: usize, fan_out: usize) -> candle_core::Result<Vec<f32>> {
+        let mut y = vec![0.0f32; rows * fan_out];
+        matmul_in(self.bf16, &mut y, rows, fan_out, fan_in, Operand { data: x, rs: fan_in, cs: 1 }, Operand { data: w, rs: fan_out, cs: 1 }, false).map_err(candle_err)?;
+        wide::run(|| y.chunks_exact_mut(fan_out).for_each(|row| wide::add_bias(row, b, self.relu)));
+        Ok(y)
+    }
+
+    /// The backward from the input x, the output y and its gradient: dx when `want_dx`; dW and
+    /// db when `w` tracks gradients, into the update's buffers when a `ParamGrads` backward runs
+    /// (then None), else as tensors for candle.
+    #[allow(clippy::type_complexity)]
+    pub fn backward_slices(&self, x: &[f32], w: &Tensor, b: &Tensor, y: &[f32], grad: &[f32], want_dx: bool) -> candle_core::Result<(Option<Vec<f32>>, Option<Tensor>, Option<Tensor>)> {
+        let (fan_in, fan_out) = w.dims2()?;
+        let rows = grad.len() / fan_out;
+        let mut masked = Vec::new();
+        let g = match self.relu {
+            false => grad,
+            true => {
+                masked.reserve_exact(grad.len());
+                wide::run(|| wide::relu_masked_into(&mut masked, grad, y));
+                &masked
+            }
+        };
+        let dx = if want_dx {
+            let mut dx = vec![0.0f32; rows * fan_in];
+            // dx = g·Wᵀ: Wᵀ(j, i) = W[i·out + j].
+            with_data(w, |wv| matmul_in(self.bf16, &mut dx, rows, fan_in, fan_out, Operand { data: g, rs: fan_out, cs: 1 }, Operand { data: wv, rs: 1, cs: fan_out }, false).map_err(candle_err))?;
+            Some(dx)
+        } else {
+            None
+        };
+        if !w.track_op() {
+            return Ok((dx, None, None));
+        }
+        // dW = xᵀ·g: xᵀ(i, r) = x[r·in + i]; into the update's gradient buffer when one runs.
+        let dw_into = |dw: &mut [f32], accumulate: bool| matmul_in(self.bf16, dw, fan_in, fan_out, rows, Operand { data: x, rs: 1, cs: fan_in }, Operand { data: g, rs: fan_out, cs: 1 }, accumulate).map_err(candle_err);
+        let dev = w.device();
+        let dw = if param_grads::write(w, dw_into)? {
+            None
+        } else {
+            let mut dw = vec![0.0f32; fan_in * fan_out];
+            dw_into(&mut dw, false)?;
+            Some(Tensor::from_vec(dw, (fan_in, fan_out), dev)?)
+        };
+        let mut db = vec![0.0f32; fan_out];
+        blas::add_row_sums(&mut db, g);
+        let db = if param_grads::write_slice(b, &db)? { None } else { Some(Tensor::from_vec(db, fan_out, dev)?) };
+        Ok((dx, dw, db))
+    }
+}
+
 impl CustomOp3 for LinearOp {
     fn name(&self) -> &'static str {
         if self.relu { "linear_relu" } else { "linear" }
@@ -25,48 +78,13 @@ impl CustomOp3 for LinearOp {
         if w_in != fan_in || bl.dims() != [fan_out] {
             candle_core::bail!("fused linear: x {:?}, W {:?}, b {:?} do not fit", xl.dims(), wl.dims(), bl.dims());
         }
-        let (x, w, b) = (slice(xs, xl, "x")?, slice(ws, wl, "W")?, slice(bs, bl, "b")?);
-        let mut y = vec![0.0f32; rows * fan_out];
-        matmul_in(self.bf16, &mut y, rows, fan_out, fan_in, Operand { data: x, rs: fan_in, cs: 1 }, Operand { data: w, rs: fan_out, cs: 1 }, false).map_err(candle_err)?;
-        wide::run(|| y.chunks_exact_mut(fan_out).for_each(|row| wide::add_bias(row, b, self.relu)));
+        let y = self.forward_slices(slice(xs, xl, "x")?, slice(ws, wl, "W")?, slice(bs, bl, "b")?, rows, fan_in, fan_out)?;
         Ok((CpuStorage::F32(y), Shape::from((rows, fan_out))))
     }
 
     fn bwd(&self, x: &Tensor, w: &Tensor, b: &Tensor, res: &Tensor, grad: &Tensor) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
-        let (rows, fan_in) = x.dims2()?;
-        let fan_out = w.dim(1)?;
-        let g = with_data(grad, |g| match self.relu {
-            false => Ok(g.to_vec()),
-            true => with_data(res, |y| {
-                let mut masked = Vec::with_capacity(g.len());
-                wide::run(|| wide::relu_masked_into(&mut masked, g, y));
-                Ok(masked)
-            }),
-        })?;
-        let dev = x.device();
-        let dx = if x.track_op() {
-            let mut dx = vec![0.0f32; rows * fan_in];
-            // dx = g·Wᵀ: Wᵀ(j, i) = W[i·out + j].
-            with_data(w, |wv| matmul_in(self.bf16, &mut dx, rows, fan_in, fan_out, Operand { data: &g, rs: fan_out, cs: 1 }, Operand { data: wv, rs: 1, cs: fan_out }, false).map_err(candle_err))?;
-            Some(Tensor::from_vec(dx, (rows, fan_in), dev)?)
-        } else {
-            None
-        };
-        if !w.track_op() {
-            return Ok((dx, None, None));
-        }
-        // dW = xᵀ·g: xᵀ(i, r) = x[r·in + i]; into the update's gradient buffer when one runs.
-        let dw_into = |dw: &mut [f32], accumulate: bool| with_data(x, |xv| matmul_in(self.bf16, dw, fan_in, fan_out, rows, Operand { data: xv, rs: 1, cs: fan_in }, Operand { data: &g, rs: fan_out, cs: 1 }, accumulate).map_err(candle_err));
-        let dw = if param_grads::write(w, dw_into)? {
-            None
-        } else {
-            let mut dw = vec![0.0f32; fan_in * fan_out];
-            dw_into(&mut dw, false)?;
-            Some(Tensor::from_vec(dw, (fan_in, fan_out), dev)?)
-        };
-        let mut db = vec![0.0f32; fan_out];
-        blas::add_row_sums(&mut db, &g);
-        let db = if param_grads::write_slice(b, &db)? { None } else { Some(Tensor::from_vec(db, fan_out, dev)?) };
+        let (dx, dw, db) = with_data(x, |xv| with_data(res, |y| with_data(grad, |g| self.backward_slices(xv, w, b, y, g, x.track_op()))))?;
+        let dx = dx.map(|dx| Tensor::from_vec(dx, x.dims(), x.device())).transpose()?;
         Ok((dx, dw, db))
     }
 }

@@ -1,6 +1,7 @@
 //! The actor and critic networks of the paper's table: an encoder (EPR: the observation as is;
 //! PFR: a two-layer CNN over the M×M grid, a 256-unit layer, then the kernel block appended)
 //! followed by 2×256 ReLU MLPs. Parameters live outside (see `params`), so `forward` takes them.
+use super::cnn_encoder::CnnEncoderOp;
 use super::conv::{self, Conv3x3};
 use super::fused::LinearOp;
 use super::params::ParamBuilder;
@@ -54,25 +55,32 @@ impl Linear {
 
     /// This layer's weights as a 3×3 convolution's, one fused node (see `conv`); its products
     /// in bf16 when `precision` says so for their size.
-    pub fn conv(&self, p: &[Tensor], x: &Tensor, op: Conv3x3, precision: Precision) -> Result<Tensor> {
-        let w = p[self.w].contiguous()?;
-        let (k, o) = w.dims2()?;
-        let pixels = x.dim(0)? * conv::out_side(op.h) * conv::out_side(op.w);
-        let op = Conv3x3 { bf16: precision.bf16_for(2 * pixels * k * o), ..op };
-        Ok(x.contiguous()?.apply_op3(&w, &p[self.b].contiguous()?, op)?)
+    /// This layer as the convolution `op` on `b` images, in bf16 where `precision` puts a
+    /// product of its size.
+    fn conv_op(&self, p: &[Tensor], b: usize, op: Conv3x3, precision: Precision) -> Result<Conv3x3> {
+        let (k, o) = p[self.w].dims2()?;
+        let pixels = b * conv::out_side(op.h) * conv::out_side(op.w);
+        Ok(Conv3x3 { bf16: precision.bf16_for(2 * pixels * k * o), ..op })
     }
 
-    /// act(x·W + b) as one fused node (see `fused`); its products in bf16 when `precision` says
-    /// so for their size.
+    /// This layer as a fused dense layer on `rows` inputs.
+    fn linear_op(&self, p: &[Tensor], rows: usize, relu: bool, precision: Precision) -> Result<LinearOp> {
+        let (fan_in, fan_out) = p[self.w].dims2()?;
+        Ok(LinearOp { relu, bf16: precision.bf16_for(2 * rows * fan_in * fan_out) })
+    }
+
+    /// Its weights and bias, contiguous.
+    fn params(&self, p: &[Tensor]) -> Result<[Tensor; 2]> {
+        Ok([p[self.w].contiguous()?, p[self.b].contiguous()?])
+    }
+
     pub fn apply(&self, p: &[Tensor], x: &Tensor, relu: bool, precision: Precision) -> Result<Tensor> {
-        let w = p[self.w].contiguous()?;
-        let (fan_in, fan_out) = w.dims2()?;
-        let bf16 = precision.bf16_for(2 * x.dim(0)? * fan_in * fan_out);
-        Ok(x.contiguous()?.apply_op3(&w, &p[self.b].contiguous()?, LinearOp { relu, bf16 })?)
+        let op = self.linear_op(p, x.dim(0)?, relu, precision)?;
+        let [w, b] = self.params(p)?;
+        Ok(x.contiguous()?.apply_op3(&w, &b, op)?)
     }
 }
 
-/// Linear layers with ReLU between them (and after the last one if `relu_out`).
 #[derive(Debug, Clone)]
 pub struct Mlp {
     layers: Vec<Linear>,
@@ -135,9 +143,15 @@ impl Encoder {
                 let s1 = conv::out_side(*side);
                 let threads = super::blas::threads();
                 let grid = obs.narrow(1, 0, side * side)?.contiguous()?.detach();
-                let h1 = conv1.conv(p, &grid, Conv3x3 { h: *side, w: *side, c: 1, relu: true, threads, bf16: false }, *precision)?;
-                let h2 = conv2.conv(p, &h1, Conv3x3 { h: s1, w: s1, c: CONV1, relu: true, threads, bf16: false }, *precision)?;
-                let f = dense.apply(p, &h2, true, *precision)?;
+                let b = grid.dim(0)?;
+                let op1 = conv1.conv_op(p, b, Conv3x3 { h: *side, w: *side, c: 1, relu: true, threads, bf16: false }, *precision)?;
+                let op2 = conv2.conv_op(p, b, Conv3x3 { h: s1, w: s1, c: CONV1, relu: true, threads, bf16: false }, *precision)?;
+                let op3 = dense.linear_op(p, b, true, *precision)?;
+                let ([w1, b1], [w2, b2], [w3, b3]) = (conv1.params(p)?, conv2.params(p)?, dense.params(p)?);
+                // The op gives candle the dense weights only (see `cnn_encoder`): all six must
+                // track gradients alike.
+                anyhow::ensure!([&w1, &b1, &w2, &b2, &b3].iter().all(|t| t.track_op() == w3.track_op()), "the CNN encoder's parameters are partly detached");
+                let f = grid.apply_op3(&w3, &b3, CnnEncoderOp::new(op1, op2, op3, [w1, b1, w2, b2]))?;
                 Ok(Tensor::cat(&[&f, &obs.narrow(1, side * side, *extra)?], 1)?)
             }
         }
