@@ -15,6 +15,7 @@
 use super::conv::Conv3x3;
 use super::fused::LinearOp;
 use super::inplace::{slice, with_data};
+use super::scratch;
 use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
 use std::sync::Mutex;
 
@@ -33,6 +34,16 @@ impl CnnEncoderOp {
     /// (live weights or a detached view), as the dense ones the op is applied to.
     pub fn new(conv1: Conv3x3, conv2: Conv3x3, dense: LinearOp, conv_params: [Tensor; 4]) -> Self {
         Self { conv1, conv2, dense, conv_params, acts: Mutex::new(None) }
+    }
+}
+
+impl Drop for CnnEncoderOp {
+    /// The activations go back for the next forward's (see `scratch`).
+    fn drop(&mut self) {
+        if let Some((h1, h2)) = self.acts.get_mut().unwrap_or_else(|e| e.into_inner()).take() {
+            scratch::give(h1);
+            scratch::give(h2);
+        }
     }
 }
 
@@ -71,6 +82,7 @@ impl CustomOp3 for CnnEncoderOp {
         let (dh2, dw, db) = with_data(res, |f| with_data(grad, |g| self.dense.backward_slices(h2, w, b, f, g, convs_learn)))?;
         if let Some(dh2) = dh2 {
             let (dh1, dw2, db2) = self.conv2.backward_slices(h1, w2, b2, h2, &dh2, w1.track_op())?;
+            scratch::give(dh2);
             landed([dw2, db2])?;
             if let Some(dh1) = dh1 {
                 let (_, dw1, db1) = with_data(grid, |x| self.conv1.backward_slices(x, w1, b1, h1, &dh1, false))?;

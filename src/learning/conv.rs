@@ -18,7 +18,7 @@
 use super::blas::{self, Bf16Kernel, DirectConv, Operand, ProductShape, to_bf16, to_bf16_into};
 use super::conv_direct::{self, Geometry};
 use super::inplace::{candle_err, slice as f32_slice, with_data};
-use super::{param_grads, wide};
+use super::{param_grads, scratch, wide};
 use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
 use std::ops::Range;
 
@@ -174,7 +174,8 @@ impl Conv3x3 {
         self.record(b, o, [true, false, false]);
         let (per_block, threads) = self.plan(b, o);
         let out_row = self.out_row(o);
-        let mut y = vec![0.0f32; b * out_row];
+        // Every value is written below (the kernels', or a product's with β = 0, then the bias).
+        let mut y = scratch::take(b * out_row);
         let ranges = thread_ranges(b, threads);
         let half = self.half(x, wt).map_err(candle_err)?;
         let direct = self.direct(o);

@@ -6,7 +6,7 @@
 //! With `bf16`, its three products read bf16 copies of their operands (f32 accumulation).
 use super::blas::{self, Operand, matmul_in};
 use super::inplace::{candle_err, slice, with_data};
-use super::{param_grads, wide};
+use super::{param_grads, scratch, wide};
 use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
 
 #[derive(Debug, Clone, Copy)]
@@ -18,7 +18,8 @@ pub struct LinearOp {
 impl LinearOp {
     /// y = act(x·W + b) for x [rows, fan_in] and W [fan_in, fan_out].
     pub fn forward_slices(&self, x: &[f32], w: &[f32], b: &[f32], rows: usize, fan_in: usize, fan_out: usize) -> candle_core::Result<Vec<f32>> {
-        let mut y = vec![0.0f32; rows * fan_out];
+        // β = 0 writes every value.
+        let mut y = scratch::take(rows * fan_out);
         matmul_in(self.bf16, &mut y, rows, fan_out, fan_in, Operand { data: x, rs: fan_in, cs: 1 }, Operand { data: w, rs: fan_out, cs: 1 }, false).map_err(candle_err)?;
         wide::run(|| y.chunks_exact_mut(fan_out).for_each(|row| wide::add_bias(row, b, self.relu)));
         Ok(y)
@@ -41,7 +42,7 @@ impl LinearOp {
             }
         };
         let dx = if want_dx {
-            let mut dx = vec![0.0f32; rows * fan_in];
+            let mut dx = scratch::take(rows * fan_in);
             // dx = g·Wᵀ: Wᵀ(j, i) = W[i·out + j].
             with_data(w, |wv| matmul_in(self.bf16, &mut dx, rows, fan_in, fan_out, Operand { data: g, rs: fan_out, cs: 1 }, Operand { data: wv, rs: 1, cs: fan_out }, false).map_err(candle_err))?;
             Some(dx)

@@ -19,5 +19,6 @@ pub mod params;
 pub mod policy;
 pub mod precision;
 pub mod sac;
+pub mod scratch;
 pub mod td3;
 pub mod wide;
