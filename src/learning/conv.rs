@@ -15,10 +15,12 @@
 //! In f32, where `conv_direct`'s kernels cover the layer (AVX2 + FMA, channels in whole
 //! sixteens: PFR's second layer), they make all three products straight from the images and no
 //! columns are built; the blocks, threads and ReLU mask stay as here.
+//! The networks run it inside a `chain` (several layers as one node) through its passes on slices.
 use super::blas::{self, Bf16Kernel, DirectConv, Operand, ProductShape, to_bf16, to_bf16_into};
 use super::conv_direct::{self, Geometry};
 use super::inplace::{candle_err, slice as f32_slice, with_data};
-use super::{param_grads, scratch, wide};
+use super::param_grads::{self, LayerGrads};
+use super::{scratch, wide};
 use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
 use std::ops::Range;
 
@@ -209,8 +211,7 @@ impl Conv3x3 {
     /// The backward from the images x, the output y and its gradient: dx when `want_dx`; dW and
     /// db when `w` tracks gradients, into the update's buffers when a `ParamGrads` backward runs
     /// (then None), else as tensors for candle.
-    #[allow(clippy::type_complexity)]
-    pub fn backward_slices(&self, xv: &[f32], w: &Tensor, bias: &Tensor, yv: &[f32], gv: &[f32], want_dx: bool) -> candle_core::Result<(Option<Vec<f32>>, Option<Tensor>, Option<Tensor>)> {
+    pub fn backward_slices(&self, xv: &[f32], w: &Tensor, bias: &Tensor, yv: &[f32], gv: &[f32], want_dx: bool) -> candle_core::Result<LayerGrads> {
         let (k, o) = w.dims2()?;
         let b = xv.len() / self.in_row();
         let want_dw = w.track_op();

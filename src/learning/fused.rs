@@ -4,9 +4,11 @@
 //! gradient; this one skips dx when x is data and dW, db when the weights are a detached view
 //! (the actor loss reads the critic that way), which halves the critic's share of that loss.
 //! With `bf16`, its three products read bf16 copies of their operands (f32 accumulation).
+//! The networks run it inside a `chain` (several layers as one node) through its passes on slices.
 use super::blas::{self, Operand, matmul_in};
 use super::inplace::{candle_err, slice, with_data};
-use super::{param_grads, scratch, wide};
+use super::param_grads::{self, LayerGrads};
+use super::{scratch, wide};
 use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
 
 #[derive(Debug, Clone, Copy)]
@@ -28,8 +30,7 @@ impl LinearOp {
     /// The backward from the input x, the output y and its gradient: dx when `want_dx`; dW and
     /// db when `w` tracks gradients, into the update's buffers when a `ParamGrads` backward runs
     /// (then None), else as tensors for candle.
-    #[allow(clippy::type_complexity)]
-    pub fn backward_slices(&self, x: &[f32], w: &Tensor, b: &Tensor, y: &[f32], grad: &[f32], want_dx: bool) -> candle_core::Result<(Option<Vec<f32>>, Option<Tensor>, Option<Tensor>)> {
+    pub fn backward_slices(&self, x: &[f32], w: &Tensor, b: &Tensor, y: &[f32], grad: &[f32], want_dx: bool) -> candle_core::Result<LayerGrads> {
         let (fan_in, fan_out) = w.dims2()?;
         let rows = grad.len() / fan_out;
         let mut masked = Vec::new();

@@ -4,7 +4,7 @@ pub mod adam;
 pub mod agent;
 pub mod blas;
 pub mod buffer;
-pub mod cnn_encoder;
+pub mod chain;
 pub mod conv;
 pub mod conv_direct;
 pub mod ddpg;

@@ -1,12 +1,12 @@
 //! The actor and critic networks of the paper's table: an encoder (EPR: the observation as is;
 //! PFR: a two-layer CNN over the M×M grid, a 256-unit layer, then the kernel block appended)
 //! followed by 2×256 ReLU MLPs. Parameters live outside (see `params`), so `forward` takes them.
-use super::cnn_encoder::CnnEncoderOp;
+use super::chain::{ChainOp, Layer};
 use super::conv::{self, Conv3x3};
 use super::fused::LinearOp;
 use super::params::ParamBuilder;
 use super::precision::Precision;
-use anyhow::Result;
+use anyhow::{Context, Result};
 use candle_core::{D, Tensor};
 use serde::{Deserialize, Serialize};
 
@@ -81,6 +81,14 @@ impl Linear {
     }
 }
 
+/// `layers` applied to x as one node (`chain`), `params` each layer's weights and bias. All
+/// must track gradients alike: the op shows candle the last layer's only.
+fn chain(x: &Tensor, layers: Vec<Layer>, mut params: Vec<[Tensor; 2]>) -> Result<Tensor> {
+    let [w, b] = params.pop().context("a chain of no layers")?;
+    anyhow::ensure!(params.iter().flatten().chain([&b]).all(|t| t.track_op() == w.track_op()), "a layer chain's parameters are partly detached");
+    Ok(x.apply_op3(&w, &b, ChainOp::new(layers, params)?)?)
+}
+
 #[derive(Debug, Clone)]
 pub struct Mlp {
     layers: Vec<Linear>,
@@ -95,11 +103,10 @@ impl Mlp {
     }
 
     pub fn forward(&self, p: &[Tensor], x: &Tensor) -> Result<Tensor> {
-        let mut h = x.clone();
-        for (i, layer) in self.layers.iter().enumerate() {
-            h = layer.apply(p, &h, self.relu_out || i + 1 < self.layers.len(), self.precision)?;
-        }
-        Ok(h)
+        let rows = x.dim(0)?;
+        let relu = |i: usize| self.relu_out || i + 1 < self.layers.len();
+        let layers = self.layers.iter().enumerate().map(|(i, l)| Ok(Layer::Dense(l.linear_op(p, rows, relu(i), self.precision)?))).collect::<Result<_>>()?;
+        chain(&x.contiguous()?, layers, self.layers.iter().map(|l| l.params(p)).collect::<Result<_>>()?)
     }
 }
 
@@ -147,11 +154,8 @@ impl Encoder {
                 let op1 = conv1.conv_op(p, b, Conv3x3 { h: *side, w: *side, c: 1, relu: true, threads, bf16: false }, *precision)?;
                 let op2 = conv2.conv_op(p, b, Conv3x3 { h: s1, w: s1, c: CONV1, relu: true, threads, bf16: false }, *precision)?;
                 let op3 = dense.linear_op(p, b, true, *precision)?;
-                let ([w1, b1], [w2, b2], [w3, b3]) = (conv1.params(p)?, conv2.params(p)?, dense.params(p)?);
-                // The op gives candle the dense weights only (see `cnn_encoder`): all six must
-                // track gradients alike.
-                anyhow::ensure!([&w1, &b1, &w2, &b2, &b3].iter().all(|t| t.track_op() == w3.track_op()), "the CNN encoder's parameters are partly detached");
-                let f = grid.apply_op3(&w3, &b3, CnnEncoderOp::new(op1, op2, op3, [w1, b1, w2, b2]))?;
+                let layers = vec![Layer::Conv(op1), Layer::Conv(op2), Layer::Dense(op3)];
+                let f = chain(&grid, layers, vec![conv1.params(p)?, conv2.params(p)?, dense.params(p)?])?;
                 Ok(Tensor::cat(&[&f, &obs.narrow(1, side * side, *extra)?], 1)?)
             }
         }

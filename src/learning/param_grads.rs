@@ -10,6 +10,10 @@ use candle_core::backprop::GradStore;
 use candle_core::{Tensor, TensorId};
 use std::cell::RefCell;
 
+/// What a layer's backward on slices returns: its input's gradient (when asked), and its
+/// weights' and bias's for candle (None where they landed in the buffers or are not wanted).
+pub type LayerGrads = (Option<Vec<f32>>, Option<Tensor>, Option<Tensor>);
+
 /// One buffer per parameter of a `ParamSet`, in its order.
 #[derive(Default)]
 pub struct ParamGrads {
