@@ -1,8 +1,9 @@
 //! Element-wise loops at the CPU's full vector width. The build targets baseline x86-64, so a
 //! plain loop compiles to 4-lane SSE; Adam's step, Polyak's average and the layers' bias, ReLU
-//! and sum passes touch every parameter or activation of every update, and on an AVX2 CPU
-//! they run about 1.7× faster when compiled a second time for it (Adam over the PFR critic's
-//! 1.27 M parameters). `run` picks that copy at run time.
+//! and sum passes touch every parameter or activation of every update, and on an AVX2 CPU a
+//! second copy compiled for it runs them on 8 lanes (Adam's square root and division
+//! included). `run` picks that copy at run time. In an update these passes wait mostly on
+//! memory, so the gain there is smaller than the lanes suggest.
 //!
 //! The results are the same bits either way: Rust never fuses a multiply and an add unless
 //! asked (`mul_add`), and +, −, ×, ÷, √ and max round the same at any width.
