@@ -95,19 +95,14 @@ impl CustomOp3 for ChainOp {
 
     fn cpu_fwd(&self, xs: &CpuStorage, xl: &Layout, ws: &CpuStorage, wl: &Layout, bs: &CpuStorage, bl: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
         let &[rows, _] = xl.dims() else { candle_core::bail!("layer chain: the input must be [B, features]") };
+        let input = slice(xs, xl, "x")?;
         let mut acts: Vec<Vec<f32>> = Vec::with_capacity(self.held.len());
         for (layer, [w, b]) in self.layers.iter().zip(&self.held) {
-            let x = match acts.last() {
-                Some(a) => a.as_slice(),
-                None => slice(xs, xl, "x")?,
-            };
+            let x = acts.last().map_or(input, Vec::as_slice);
             let y = with_data(w, |w| with_data(b, |b| layer.forward(x, w, b, rows)))?;
             acts.push(y);
         }
-        let x = match acts.last() {
-            Some(a) => a.as_slice(),
-            None => slice(xs, xl, "x")?,
-        };
+        let x = acts.last().map_or(input, Vec::as_slice);
         let last = self.layers[self.layers.len() - 1];
         let y = last.forward(x, slice(ws, wl, "W")?, slice(bs, bl, "b")?, rows)?;
         let width = y.len() / rows.max(1);

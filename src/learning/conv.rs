@@ -214,6 +214,9 @@ impl Conv3x3 {
     pub fn backward_slices(&self, xv: &[f32], w: &Tensor, bias: &Tensor, yv: &[f32], gv: &[f32], want_dx: bool) -> candle_core::Result<LayerGrads> {
         let (k, o) = w.dims2()?;
         let b = xv.len() / self.in_row();
+        if xv.len() != b * self.in_row() || k != K * K * self.c || yv.len() != b * self.out_row(o) || gv.len() != yv.len() {
+            candle_core::bail!("conv3x3 backward on {}×{}×{}: {} image values, W {k} × {o}, {} outputs and {} gradients", self.h, self.w, self.c, xv.len(), yv.len(), gv.len());
+        }
         let want_dw = w.track_op();
         if !want_dw && !want_dx {
             return Ok((None, None, None));

@@ -20,6 +20,9 @@ pub struct LinearOp {
 impl LinearOp {
     /// y = act(x·W + b) for x [rows, fan_in] and W [fan_in, fan_out].
     pub fn forward_slices(&self, x: &[f32], w: &[f32], b: &[f32], rows: usize, fan_in: usize, fan_out: usize) -> candle_core::Result<Vec<f32>> {
+        if x.len() != rows * fan_in || w.len() != fan_in * fan_out || b.len() != fan_out {
+            candle_core::bail!("fused linear: {} inputs, {} weights and {} biases for {rows} × {fan_in} → {fan_out}", x.len(), w.len(), b.len());
+        }
         // β = 0 writes every value.
         let mut y = scratch::take(rows * fan_out);
         matmul_in(self.bf16, &mut y, rows, fan_out, fan_in, Operand { data: x, rs: fan_in, cs: 1 }, Operand { data: w, rs: fan_out, cs: 1 }, false).map_err(candle_err)?;
@@ -32,7 +35,10 @@ impl LinearOp {
     /// (then None), else as tensors for candle.
     pub fn backward_slices(&self, x: &[f32], w: &Tensor, b: &Tensor, y: &[f32], grad: &[f32], want_dx: bool) -> candle_core::Result<LayerGrads> {
         let (fan_in, fan_out) = w.dims2()?;
-        let rows = grad.len() / fan_out;
+        let rows = grad.len() / fan_out.max(1);
+        if grad.len() != rows * fan_out || x.len() != rows * fan_in || y.len() != grad.len() {
+            candle_core::bail!("fused linear backward: {} inputs, {} outputs and {} gradients for W {fan_in} × {fan_out}", x.len(), y.len(), grad.len());
+        }
         let mut masked = Vec::new();
         let g = match self.relu {
             false => grad,

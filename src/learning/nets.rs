@@ -53,8 +53,6 @@ impl Linear {
         self.apply(p, x, false, Precision::F32)
     }
 
-    /// This layer's weights as a 3×3 convolution's, one fused node (see `conv`); its products
-    /// in bf16 when `precision` says so for their size.
     /// This layer as the convolution `op` on `b` images, in bf16 where `precision` puts a
     /// product of its size.
     fn conv_op(&self, p: &[Tensor], b: usize, op: Conv3x3, precision: Precision) -> Result<Conv3x3> {
@@ -74,6 +72,8 @@ impl Linear {
         Ok([p[self.w].contiguous()?, p[self.b].contiguous()?])
     }
 
+    /// act(x·W + b) as one fused node (see `fused`); its products in bf16 when `precision` says
+    /// so for their size.
     pub fn apply(&self, p: &[Tensor], x: &Tensor, relu: bool, precision: Precision) -> Result<Tensor> {
         let op = self.linear_op(p, x.dim(0)?, relu, precision)?;
         let [w, b] = self.params(p)?;
@@ -89,6 +89,7 @@ fn chain(x: &Tensor, layers: Vec<Layer>, mut params: Vec<[Tensor; 2]>) -> Result
     Ok(x.apply_op3(&w, &b, ChainOp::new(layers, params)?)?)
 }
 
+/// Linear layers with ReLU between them (and after the last one if `relu_out`), run as one chain.
 #[derive(Debug, Clone)]
 pub struct Mlp {
     layers: Vec<Linear>,
