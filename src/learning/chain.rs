@@ -35,12 +35,8 @@ impl Layer {
     fn forward(&self, x: &[f32], w: &[f32], b: &[f32], rows: usize) -> candle_core::Result<Vec<f32>> {
         match self {
             Layer::Conv(c) => c.forward_slices(x, w, b, rows, b.len()),
-            Layer::Dense(d) => {
-                if rows == 0 || !x.len().is_multiple_of(rows) || x.len() / rows * b.len() != w.len() {
-                    candle_core::bail!("layer chain: {} inputs for {rows} rows do not fit {} weights and {} biases", x.len(), w.len(), b.len());
-                }
-                d.forward_slices(x, w, b, rows, x.len() / rows, b.len())
-            }
+            // forward_slices checks every length against these.
+            Layer::Dense(d) => d.forward_slices(x, w, b, rows, x.len() / rows.max(1), b.len()),
         }
     }
 

@@ -1,4 +1,4 @@
-//! 3×3, stride-1, unpadded convolutions on NHWC images, as one fused autograd node each:
+//! 3×3, stride-1, unpadded convolutions on NHWC images, each a fused pass with its own backward:
 //! y = act(im2col(x)·W + b).
 //!
 //! candle's conv2d backward runs a nested-loop transposed convolution and always computes the
@@ -15,13 +15,15 @@
 //! In f32, where `conv_direct`'s kernels cover the layer (AVX2 + FMA, channels in whole
 //! sixteens: PFR's second layer), they make all three products straight from the images and no
 //! columns are built; the blocks, threads and ReLU mask stay as here.
-//! The networks run it inside a `chain` (several layers as one node) through its passes on slices.
+//! The networks run it inside a `chain` (several layers as one node) through its passes on slices;
+//! as a candle node of its own (the `CustomOp3` below) it serves only the tests, which check the
+//! passes against candle's conv2d through autograd.
 use super::blas::{self, Bf16Kernel, DirectConv, Operand, ProductShape, to_bf16, to_bf16_into};
 use super::conv_direct::{self, Geometry};
-use super::inplace::{candle_err, slice as f32_slice, with_data};
+use super::inplace::{candle_err, with_data};
 use super::param_grads::{self, LayerGrads};
 use super::{scratch, wide};
-use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
+use candle_core::Tensor;
 use std::ops::Range;
 
 pub const K: usize = 3;
@@ -136,24 +138,32 @@ impl Conv3x3 {
     }
 }
 
-impl CustomOp3 for Conv3x3 {
-    fn name(&self) -> &'static str {
-        "conv3x3"
-    }
+/// The layer as a candle node of its own, for the tests (see the module comment).
+#[cfg(test)]
+mod node {
+    use super::{Conv3x3, K};
+    use crate::learning::inplace::{slice as f32_slice, with_data};
+    use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
 
-    fn cpu_fwd(&self, xs: &CpuStorage, xl: &Layout, ws: &CpuStorage, wl: &Layout, bs: &CpuStorage, bl: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
-        let (&[b, row], &[k, o]) = (xl.dims(), wl.dims()) else { candle_core::bail!("conv3x3: x must be [B, h·w·c] and W [9c, out]") };
-        if row != self.in_row() || k != K * K * self.c || bl.dims() != [o] {
-            candle_core::bail!("conv3x3 on {}×{}×{}: x {:?}, W {:?}, b {:?} do not fit", self.h, self.w, self.c, xl.dims(), wl.dims(), bl.dims());
+    impl CustomOp3 for Conv3x3 {
+        fn name(&self) -> &'static str {
+            "conv3x3"
         }
-        let y = self.forward_slices(f32_slice(xs, xl, "x")?, f32_slice(ws, wl, "W")?, f32_slice(bs, bl, "b")?, b, o)?;
-        Ok((CpuStorage::F32(y), Shape::from((b, self.out_row(o)))))
-    }
 
-    fn bwd(&self, x: &Tensor, w: &Tensor, bias: &Tensor, res: &Tensor, grad: &Tensor) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
-        let (dx, dw, db) = with_data(x, |xv| with_data(res, |yv| with_data(grad, |gv| self.backward_slices(xv, w, bias, yv, gv, x.track_op()))))?;
-        let dx = dx.map(|dx| Tensor::from_vec(dx, x.dims(), x.device())).transpose()?;
-        Ok((dx, dw, db))
+        fn cpu_fwd(&self, xs: &CpuStorage, xl: &Layout, ws: &CpuStorage, wl: &Layout, bs: &CpuStorage, bl: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
+            let (&[b, row], &[k, o]) = (xl.dims(), wl.dims()) else { candle_core::bail!("conv3x3: x must be [B, h·w·c] and W [9c, out]") };
+            if row != self.in_row() || k != K * K * self.c || bl.dims() != [o] {
+                candle_core::bail!("conv3x3 on {}×{}×{}: x {:?}, W {:?}, b {:?} do not fit", self.h, self.w, self.c, xl.dims(), wl.dims(), bl.dims());
+            }
+            let y = self.forward_slices(f32_slice(xs, xl, "x")?, f32_slice(ws, wl, "W")?, f32_slice(bs, bl, "b")?, b, o)?;
+            Ok((CpuStorage::F32(y), Shape::from((b, self.out_row(o)))))
+        }
+
+        fn bwd(&self, x: &Tensor, w: &Tensor, bias: &Tensor, res: &Tensor, grad: &Tensor) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
+            let (dx, dw, db) = with_data(x, |xv| with_data(res, |yv| with_data(grad, |gv| self.backward_slices(xv, w, bias, yv, gv, x.track_op()))))?;
+            let dx = dx.map(|dx| Tensor::from_vec(dx, x.dims(), x.device())).transpose()?;
+            Ok((dx, dw, db))
+        }
     }
 }
 
