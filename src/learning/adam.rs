@@ -1,7 +1,8 @@
 //! Adam without weight decay, as torch.optim.Adam (β = (0.9, 0.999), ε = 1e-8): the update runs in
 //! one fused pass over each parameter, in place, and its moments are plain state that checkpoints
-//! save. It owns its parameters' gradient buffers (`param_grads`), which the fused layers write.
-use super::param_grads::ParamGrads;
+//! save. It owns its parameters' gradient buffers (`param_grads`), which the fused layers write,
+//! and lends its step to the backward for the gradients made in pieces (`StepInBackward`).
+use super::param_grads::{ParamGrads, StepInBackward};
 use super::params::ParamSet;
 use super::{blas, inplace, wide};
 use rayon::prelude::*;
@@ -9,6 +10,7 @@ use anyhow::{Context, Result};
 use candle_core::backprop::GradStore;
 use candle_core::{Device, Tensor};
 use std::collections::HashMap;
+use std::sync::Arc;
 
 const BETA1: f64 = 0.9;
 const BETA2: f64 = 0.999;
@@ -50,8 +52,8 @@ impl StepConstants {
 pub struct Adam {
     pub lr: f64,
     step: u64,
-    m: Vec<Vec<f32>>,
-    v: Vec<Vec<f32>>,
+    /// Per parameter: its first and second moments.
+    moments: Vec<[Vec<f32>; 2]>,
     grads: ParamGrads,
     /// When set, each step replaces it with the gradients it stepped on, by parameter name
     /// (the fidelity test compares them with Stable-Baselines3's before Adam reshapes them).
@@ -60,25 +62,36 @@ pub struct Adam {
 
 impl Adam {
     pub fn new(params: &ParamSet, lr: f64) -> Self {
-        let zeros = || params.vars.iter().map(|v| vec![0.0f32; v.elem_count()]).collect();
-        Self { lr, step: 0, m: zeros(), v: zeros(), grads: ParamGrads::new(&params.vars), last_grads: None }
+        let zeros = |v: &candle_core::Var| vec![0.0f32; v.elem_count()];
+        Self { lr, step: 0, moments: params.vars.iter().map(|v| [zeros(v), zeros(v)]).collect(), grads: ParamGrads::new(&params.vars), last_grads: None }
     }
 
-    /// Backpropagates `loss` and takes one step on `params` (those this optimizer was made for).
+    /// Backpropagates `loss` and takes one step on `params` (those this optimizer was made for):
+    /// in the backward for the gradients made in pieces, unless `last_grads` wants them whole.
     pub fn minimize(&mut self, params: &ParamSet, loss: &Tensor) -> Result<()> {
-        let store = self.grads.backward(loss)?;
-        self.step(params, &store)
-    }
-
-    /// One step on every parameter that has a gradient (a parameter the loss never touched keeps
-    /// its value and moments, as torch skips parameters whose grad is None).
-    fn step(&mut self, params: &ParamSet, grads: &GradStore) -> Result<()> {
         self.step += 1;
         let k = StepConstants::new(self.lr, self.step);
+        let lend = self.last_grads.is_none().then(|| StepInBackward { step: Arc::new(move |t, m, v, g| wide::run(|| k.step(t, m, v, g))), state: std::mem::take(&mut self.moments) });
+        let (store, lent) = self.grads.backward_stepping(loss, lend);
+        if let Some(lent) = lent {
+            self.moments = lent.state;
+        }
+        self.step_the_rest(params, &store?, k)
+    }
+
+    /// The step on every parameter that has a gradient and was not stepped in the backward (a
+    /// parameter the loss never touched keeps its value and moments, as torch skips parameters
+    /// whose grad is None).
+    fn step_the_rest(&mut self, params: &ParamSet, grads: &GradStore, k: StepConstants) -> Result<()> {
+        anyhow::ensure!(self.moments.len() == params.vars.len(), "Adam's moments were lost in a failed backward");
         if let Some(seen) = self.last_grads.as_mut() {
             seen.clear();
         }
         for (i, var) in params.vars.iter().enumerate() {
+            if self.grads.stepped(i) {
+                anyhow::ensure!(grads.get(var.as_tensor()).is_none(), "parameter {} was stepped in the backward and also has a gradient from candle", params.names[i]);
+                continue;
+            }
             // The fused layers' gradients are in the buffers, any other op's in candle's store;
             // a parameter read by both (none of the networks' is) gets their sum.
             let stored = grads.get(var.as_tensor()).map(|g| inplace::read(g, |g| g.to_vec())).transpose()?;
@@ -92,7 +105,7 @@ impl Adam {
                     &summed
                 }
             };
-            let (m, v) = (&mut self.m[i], &mut self.v[i]);
+            let [m, v] = &mut self.moments[i];
             if let Some(seen) = self.last_grads.as_mut() {
                 seen.insert(params.names[i].clone(), g.to_vec());
             }
@@ -111,9 +124,11 @@ impl Adam {
     }
 
     pub fn save_into(&self, prefix: &str, params: &ParamSet, map: &mut HashMap<String, Tensor>) -> Result<()> {
+        anyhow::ensure!(self.moments.len() == params.names.len(), "Adam's moments were lost in a failed backward");
         for (i, name) in params.names.iter().enumerate() {
-            map.insert(format!("{prefix}.m.{name}"), Tensor::from_slice(&self.m[i], self.m[i].len(), &Device::Cpu)?);
-            map.insert(format!("{prefix}.v.{name}"), Tensor::from_slice(&self.v[i], self.v[i].len(), &Device::Cpu)?);
+            let [m, v] = &self.moments[i];
+            map.insert(format!("{prefix}.m.{name}"), Tensor::from_slice(m, m.len(), &Device::Cpu)?);
+            map.insert(format!("{prefix}.v.{name}"), Tensor::from_slice(v, v.len(), &Device::Cpu)?);
         }
         map.insert(format!("{prefix}.step"), Tensor::new(&[self.step as f32], &Device::Cpu)?);
         Ok(())
@@ -127,11 +142,88 @@ impl Adam {
             Ok(v)
         };
         for (i, name) in params.names.iter().enumerate() {
-            let len = self.m[i].len();
-            self.m[i] = get(format!("{prefix}.m.{name}"), len)?;
-            self.v[i] = get(format!("{prefix}.v.{name}"), len)?;
+            let len = self.moments[i][0].len();
+            self.moments[i] = [get(format!("{prefix}.m.{name}"), len)?, get(format!("{prefix}.v.{name}"), len)?];
         }
         self.step = get(format!("{prefix}.step"), 1)?[0] as u64;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::learning::fused::LinearOp;
+    use crate::learning::params::ParamBuilder;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    /// A dense layer's weight large enough to be made in pieces (`blas::piece_bounds`), and its
+    /// bias, drawn the same from one seed.
+    fn layer(fan_in: usize, fan_out: usize) -> Result<ParamSet> {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let mut b = ParamBuilder::new("dense", &mut rng);
+        b.uniform("w", &[fan_in, fan_out], 0.05)?;
+        b.uniform("b", &[fan_out], 0.05)?;
+        b.build()
+    }
+
+    fn values(p: &ParamSet) -> Result<Vec<Vec<f32>>> {
+        p.vars.iter().map(|v| Ok(v.as_tensor().flatten_all()?.to_vec1::<f32>()?)).collect()
+    }
+
+    /// ½‖x·W + b‖², from each input in `xs` (a weight read twice when there are two).
+    fn loss(p: &ParamSet, xs: &[&Tensor]) -> Result<Tensor> {
+        let op = LinearOp { relu: false, bf16: false };
+        let mut total = Tensor::zeros((), candle_core::DType::F32, &Device::Cpu)?;
+        for x in xs {
+            total = (total + (x.apply_op3(p.vars[0].as_tensor(), p.vars[1].as_tensor(), op)?.sqr()?.sum_all()? * 0.5)?)?;
+        }
+        Ok(total)
+    }
+
+    /// Stepped in the backward piece by piece as each piece of the gradient is made, Adam leaves
+    /// the same parameters and moments, bit for bit, as stepping after the backward on the whole
+    /// gradient (which `last_grads` asks for), over three steps.
+    #[test]
+    fn stepping_in_the_backward_equals_stepping_after() -> Result<()> {
+        let (rows, fan_in, fan_out) = (8, 1100, 256);
+        assert!(blas::piece_bounds(fan_in, fan_out, rows).len() > 3, "the weight must be made in pieces");
+        let (during, after) = (layer(fan_in, fan_out)?, layer(fan_in, fan_out)?);
+        let (mut adam_during, mut adam_after) = (Adam::new(&during, 1e-3), Adam::new(&after, 1e-3));
+        adam_after.last_grads = Some(HashMap::new());
+        let x = Tensor::from_vec((0..rows * fan_in).map(|i| ((i * 37 % 29) as f32 - 14.0) * 0.01).collect(), (rows, fan_in), &Device::Cpu)?;
+        let start = values(&during)?;
+        for _ in 0..3 {
+            adam_during.minimize(&during, &loss(&during, &[&x])?)?;
+            adam_after.minimize(&after, &loss(&after, &[&x])?)?;
+            assert!(adam_during.grads.stepped(0) && !adam_after.grads.stepped(0), "only the first steps the weight in the backward");
+        }
+        assert_ne!(values(&during)?[0], start[0], "the weight must move");
+        assert_eq!(values(&during)?, values(&after)?, "parameters");
+        assert_eq!(adam_during.moments, adam_after.moments, "moments");
+        Ok(())
+    }
+
+    /// A weight stepped in the backward cannot also take a second gradient (it would be stepped
+    /// on half its gradient); stepping after, the two are summed.
+    #[test]
+    fn a_weight_read_twice_is_refused_in_the_backward_and_summed_after() -> Result<()> {
+        let (rows, fan_in, fan_out) = (8, 1100, 256);
+        let x = Tensor::from_vec((0..rows * fan_in).map(|i| ((i * 13 % 17) as f32 - 8.0) * 0.01).collect(), (rows, fan_in), &Device::Cpu)?;
+        let x2 = (&x * 0.5)?;
+        let p = layer(fan_in, fan_out)?;
+        let err = Adam::new(&p, 1e-3).minimize(&p, &loss(&p, &[&x, &x2])?).err().context("a second gradient must be refused")?;
+        assert!(format!("{err:#}").contains("second gradient"), "{err:#}");
+        let p = layer(fan_in, fan_out)?;
+        let plain = loss(&p, &[&x, &x2])?.backward()?;
+        let want = plain.get(p.vars[0].as_tensor()).context("plain gradient")?.flatten_all()?.to_vec1::<f32>()?;
+        let mut after = Adam::new(&p, 1e-3);
+        after.last_grads = Some(HashMap::new());
+        after.minimize(&p, &loss(&p, &[&x, &x2])?)?;
+        let got = &after.last_grads.as_ref().context("gradients kept")?["dense.w"];
+        let worst = want.iter().zip(got).map(|(a, b)| (a - b).abs() / a.abs().max(1e-3)).fold(0.0f32, f32::max);
+        assert!(worst < 1e-5, "summed gradient off by {worst}");
         Ok(())
     }
 }

@@ -175,8 +175,13 @@ const PARALLEL_FLOPS: usize = 4_000_000;
 /// dst[m×n] (row-major, overwritten, or added into when `accumulate`) = lhs[m×k] · rhs[k×n], on
 /// the learner's threads.
 pub fn matmul(dst: &mut [f32], m: usize, n: usize, k: usize, lhs: Operand, rhs: Operand, accumulate: bool) {
-    record(ProductShape { m, n, k, lhs_transposed: transposed(&lhs, k), rhs_transposed: transposed(&rhs, n), pieces: 1, direct: None });
+    record_matmul(m, n, k, &lhs, &rhs);
     product(dst, n, m, n, k, lhs, rhs, accumulate, threads());
+}
+
+/// Notes the product `matmul` would make, for a caller making it in its own pieces.
+pub fn record_matmul(m: usize, n: usize, k: usize, lhs: &Operand, rhs: &Operand) {
+    record(ProductShape { m, n, k, lhs_transposed: transposed(lhs, k), rhs_transposed: transposed(rhs, n), pieces: 1, direct: None });
 }
 
 /// Notes a product for `record_products` (ops that make a product in pieces note it once, with
@@ -208,17 +213,27 @@ pub fn product(dst: &mut [f32], ldd: usize, m: usize, n: usize, k: usize, lhs: O
 /// speed today, and `scripts/bench_ab.sh` measured it together with the direct convolutions.)
 const OUTPUT_PIECE: usize = 32 * 1024;
 
+/// Where the pieces of a product's output begin and end along its longer side (`long`; `short`
+/// the other): several equal pieces of about `OUTPUT_PIECE` outputs when k is at most 512 and
+/// the output holds over 8 pieces' worth, else one (`[0, long]`).
+pub fn piece_bounds(long: usize, short: usize, k: usize) -> Vec<usize> {
+    if k > 512 || long * short <= 8 * OUTPUT_PIECE {
+        return vec![0, long];
+    }
+    let pieces = long.div_ceil((OUTPUT_PIECE / short.max(1)).max(16));
+    (0..=pieces).map(|p| p * long / pieces).collect()
+}
+
 /// `mkl_product`, in pieces of columns (or rows, whichever side is longer) when k is at most 512
 /// and the output holds over 8 pieces' worth; equal pieces, so none is a thin remainder.
 #[allow(clippy::too_many_arguments)]
 fn mkl_in_pieces(mkl: &Mkl, dst: &mut [f32], ldd: usize, m: usize, n: usize, k: usize, lhs: Operand, rhs: Operand, accumulate: bool) {
-    if k > 512 || m * n <= 8 * OUTPUT_PIECE {
+    let bounds = piece_bounds(m.max(n), m.min(n), k);
+    if bounds.len() <= 2 {
         return mkl_product(mkl, dst, ldd, m, n, k, lhs, rhs, accumulate);
     }
-    let (long, short) = (m.max(n), m.min(n));
-    let pieces = long.div_ceil((OUTPUT_PIECE / short).max(16));
-    for p in 0..pieces {
-        let (a, b) = (p * long / pieces, (p + 1) * long / pieces);
+    for piece in bounds.windows(2) {
+        let (a, b) = (piece[0], piece[1]);
         if n >= m {
             mkl_product(mkl, &mut dst[a..], ldd, m, b - a, k, lhs, Operand { data: &rhs.data[a * rhs.cs..], ..rhs }, accumulate);
         } else {

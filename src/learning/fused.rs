@@ -62,7 +62,8 @@ impl LinearOp {
         // dW = xᵀ·g: xᵀ(i, r) = x[r·in + i]; into the update's gradient buffer when one runs.
         let dw_into = |dw: &mut [f32], accumulate: bool| matmul_in(self.bf16, dw, fan_in, fan_out, rows, Operand { data: x, rs: 1, cs: fan_in }, Operand { data: g, rs: fan_out, cs: 1 }, accumulate).map_err(candle_err);
         let dev = w.device();
-        let dw = if param_grads::write(w, dw_into)? {
+        let landed = if self.bf16 { param_grads::write(w, dw_into)? } else { self.weight_grad_in_pieces(x, g, w, rows, fan_in, fan_out)? };
+        let dw = if landed {
             None
         } else {
             let mut dw = vec![0.0f32; fan_in * fan_out];
@@ -73,6 +74,25 @@ impl LinearOp {
         blas::add_row_sums(&mut db, g);
         let db = if param_grads::write_slice(b, &db)? { None } else { Some(Tensor::from_vec(db, fan_out, dev)?) };
         Ok((dx, dw, db))
+    }
+}
+
+impl LinearOp {
+    /// dW = xᵀ·g (f32) into the update's buffers, in pieces of W's rows as MKL would make it
+    /// (`blas::piece_bounds`), so that an optimizer lent to the backward steps each piece while
+    /// it is in cache; false when no `ParamGrads` backward runs.
+    fn weight_grad_in_pieces(&self, x: &[f32], g: &[f32], w: &Tensor, rows: usize, fan_in: usize, fan_out: usize) -> candle_core::Result<bool> {
+        let xt = |from: usize| Operand { data: &x[from..], rs: 1, cs: fan_in };
+        let g = Operand { data: g, rs: fan_out, cs: 1 };
+        let bounds = if fan_in >= fan_out { blas::piece_bounds(fan_in, fan_out, rows) } else { vec![0, fan_in] };
+        let landed = param_grads::write_rows(w, fan_out, &bounds, &|dst, w_rows, accumulate, threads| {
+            blas::product(dst, fan_out, w_rows.len(), fan_out, rows, xt(w_rows.start), g, accumulate, threads);
+            Ok(())
+        })?;
+        if landed {
+            blas::record_matmul(fan_in, fan_out, rows, &xt(0), &g);
+        }
+        Ok(landed)
     }
 }
 

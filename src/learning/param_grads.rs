@@ -5,14 +5,35 @@
 //! `ParamGrads::backward`, a fused op that meets one of its parameters writes the gradient here
 //! instead (its product's output, or added with β = 1 when a parameter is met twice) and hands
 //! candle nothing for it. The values are the same: 0 + g is g.
-use anyhow::{Context, Result};
+//!
+//! An optimizer may also step in the backward (`StepInBackward`): a gradient made in pieces
+//! (`write_rows`: the dense layer after the convolutions, 1 M weights) is then stepped piece by
+//! piece as each is made, while it is in cache, and never goes out to memory and back. Its
+//! buffer, zeroed by the product before each piece is written (the first touch of 4 MB) and read
+//! again by the step, is not used at all. The step is the same per element, so the bits are too.
+use super::{blas, inplace};
+use anyhow::Result;
 use candle_core::backprop::GradStore;
 use candle_core::{Tensor, TensorId};
+use rayon::prelude::*;
 use std::cell::RefCell;
+use std::ops::Range;
+use std::sync::Arc;
 
 /// What a layer's backward on slices returns: its input's gradient (when asked), and its
 /// weights' and bias's for candle (None where they landed in the buffers or are not wanted).
 pub type LayerGrads = (Option<Vec<f32>>, Option<Tensor>, Option<Tensor>);
+
+/// An element-wise step θ, s₁, s₂ ← step(θ, s₁, s₂, g) over equal-length slices.
+pub type ElementStep = Arc<dyn Fn(&mut [f32], &mut [f32], &mut [f32], &[f32]) + Send + Sync>;
+
+/// An optimizer's element-wise step with two state values per element (Adam's moments), lent to
+/// a backward so that it steps the parameters whose gradients come in pieces.
+pub struct StepInBackward {
+    pub step: ElementStep,
+    /// Per parameter, in the set's order: its two state vectors.
+    pub state: Vec<[Vec<f32>; 2]>,
+}
 
 /// One buffer per parameter of a `ParamSet`, in its order.
 #[derive(Default)]
@@ -21,6 +42,10 @@ pub struct ParamGrads {
     bufs: Vec<Vec<f32>>,
     /// Which buffers the current backward wrote (the others hold an older update's values).
     written: Vec<bool>,
+    /// The optimizer's step while it is lent to the backward.
+    stepping: Option<StepInBackward>,
+    /// Which parameters the current backward stepped (their buffers stay unwritten).
+    stepped: Vec<bool>,
 }
 
 thread_local! {
@@ -30,17 +55,40 @@ thread_local! {
 
 impl ParamGrads {
     pub fn new(vars: &[candle_core::Var]) -> Self {
-        Self { ids: vars.iter().map(|v| v.as_tensor().id()).collect(), bufs: vars.iter().map(|v| vec![0.0; v.elem_count()]).collect(), written: vec![false; vars.len()] }
+        let n = vars.len();
+        Self { ids: vars.iter().map(|v| v.as_tensor().id()).collect(), bufs: vars.iter().map(|v| vec![0.0; v.elem_count()]).collect(), written: vec![false; n], stepping: None, stepped: vec![false; n] }
     }
 
     /// `loss.backward()`, with the gradients of these parameters that fused ops compute landing
     /// here; candle's store holds the rest (and none of what landed here).
     pub fn backward(&mut self, loss: &Tensor) -> Result<GradStore> {
+        self.backward_stepping(loss, None).0
+    }
+
+    /// `backward`, with `stepping` lent to it: the parameters whose gradients come in pieces
+    /// (`write_rows`) are stepped during it (`stepped`) and get no buffer. The step and its state
+    /// come back whatever the backward's outcome.
+    pub fn backward_stepping(&mut self, loss: &Tensor, stepping: Option<StepInBackward>) -> (Result<GradStore>, Option<StepInBackward>) {
+        let lent = stepping.is_some();
         self.written.fill(false);
+        self.stepped.fill(false);
+        self.stepping = stepping;
         let previous = ACTIVE.with(|a| a.borrow_mut().replace(std::mem::take(self)));
         let result = loss.backward();
-        *self = ACTIVE.with(|a| std::mem::replace(&mut *a.borrow_mut(), previous)).context("parameter gradients lost during backward")?;
-        Ok(result?)
+        let Some(back) = ACTIVE.with(|a| std::mem::replace(&mut *a.borrow_mut(), previous)) else {
+            return (Err(anyhow::anyhow!("parameter gradients lost during backward")), None);
+        };
+        *self = back;
+        let stepping = self.stepping.take();
+        if lent && stepping.is_none() {
+            return (Err(anyhow::anyhow!("the optimizer's state was lost during backward")), None);
+        }
+        (result.map_err(Into::into), stepping)
+    }
+
+    /// Whether the last backward stepped parameter `i` itself.
+    pub fn stepped(&self, i: usize) -> bool {
+        self.stepped.get(i).copied().unwrap_or(false)
     }
 
     /// The gradient of parameter `i` from the last backward, if a fused op wrote one.
@@ -64,7 +112,9 @@ pub fn write(w: &Tensor, f: impl FnOnce(&mut [f32], bool) -> candle_core::Result
         Some((i, std::mem::take(&mut grads.bufs[i]), grads.written[i]))
     });
     let Some((i, mut buf, accumulate)) = taken else { return Ok(false) };
-    let result = if buf.len() == w.elem_count() {
+    let result = if stepped_already(i) {
+        Err(met_twice())
+    } else if buf.len() == w.elem_count() {
         f(&mut buf, accumulate)
     } else {
         Err(candle_core::Error::Msg(format!("parameter gradient buffer of {} values for a tensor of {}", buf.len(), w.elem_count())))
@@ -77,6 +127,116 @@ pub fn write(w: &Tensor, f: impl FnOnce(&mut [f32], bool) -> candle_core::Result
         Ok::<_, candle_core::Error>(())
     })?;
     result.map(|()| true)
+}
+
+fn stepped_already(i: usize) -> bool {
+    ACTIVE.with(|a| a.borrow().as_ref().is_some_and(|g| g.stepped(i)))
+}
+
+/// A parameter stepped in the backward on one gradient cannot take another: none of the
+/// networks reads one twice, and a network that did fails its first update (with that parameter
+/// already stepped on its first gradient) instead of training on half its gradient.
+fn met_twice() -> candle_core::Error {
+    candle_core::Error::Msg("a parameter stepped in the backward met a second gradient (it must have one use)".into())
+}
+
+/// What `make` is handed for a piece: its output (overwrite, or add into when the bool says
+/// so), which rows of the parameter it holds, and how many threads its product may use.
+pub type MakePiece<'a> = dyn Fn(&mut [f32], Range<usize>, bool, usize) -> candle_core::Result<()> + Sync + 'a;
+
+/// For a fused op that makes `w`'s gradient (rows of `row_len` values) in pieces of rows, from
+/// `bounds[p]` to `bounds[p + 1]` (`blas::piece_bounds`): when a `ParamGrads` backward is running
+/// and `w` is one of its parameters, runs `make` on every piece (several at once on the
+/// learner's threads) and returns true; else returns false, as `write`. With an optimizer lent
+/// to the backward, each piece lands in a small buffer of this thread's and is stepped at once;
+/// without, it lands in the parameter's buffer.
+pub fn write_rows(w: &Tensor, row_len: usize, bounds: &[usize], make: &MakePiece) -> candle_core::Result<bool> {
+    let taken = ACTIVE.with(|a| {
+        let mut active = a.borrow_mut();
+        let grads = active.as_mut()?;
+        let i = grads.ids.iter().position(|id| *id == w.id())?;
+        let lent = grads.stepping.as_mut().map(|s| (s.step.clone(), std::mem::take(&mut s.state[i])));
+        Some((i, std::mem::take(&mut grads.bufs[i]), grads.written[i] || grads.stepped[i], lent))
+    });
+    let Some((i, mut buf, met, mut lent)) = taken else { return Ok(false) };
+    let n = w.elem_count();
+    let result = if bounds.first() != Some(&0) || bounds.last().map(|b| b * row_len) != Some(n) || bounds.windows(2).any(|b| b[0] > b[1]) {
+        Err(candle_core::Error::Msg(format!("gradient pieces {bounds:?} of {row_len}-value rows for a tensor of {n}")))
+    } else {
+        match &mut lent {
+            Some(_) if met => Err(met_twice()),
+            Some((step, [s1, s2])) if s1.len() == n && s2.len() == n => step_pieces(w, row_len, bounds, step, s1, s2, make),
+            Some(_) => Err(candle_core::Error::Msg(format!("optimizer state of the wrong size for a tensor of {n}"))),
+            None if buf.len() == n => over_pieces(split(&mut buf, row_len, bounds), bounds, |rows, dst, threads| make(dst, rows, met, threads)),
+            None => Err(candle_core::Error::Msg(format!("parameter gradient buffer of {} values for a tensor of {n}", buf.len()))),
+        }
+    };
+    ACTIVE.with(|a| {
+        let mut active = a.borrow_mut();
+        let grads = active.as_mut().ok_or_else(|| candle_core::Error::Msg("parameter gradients lost during backward".into()))?;
+        grads.bufs[i] = buf;
+        let stepped = lent.is_some();
+        if let (Some((_, state)), Some(s)) = (lent, grads.stepping.as_mut()) {
+            s.state[i] = state;
+        }
+        let done = if stepped { &mut grads.stepped } else { &mut grads.written };
+        done[i] |= result.is_ok();
+        Ok::<_, candle_core::Error>(())
+    })?;
+    result.map(|()| true)
+}
+
+/// θ, s₁ and s₂ stepped piece by piece, each on its gradient as soon as `make` has made it.
+fn step_pieces(w: &Tensor, row_len: usize, bounds: &[usize], step: &ElementStep, s1: &mut [f32], s2: &mut [f32], make: &MakePiece) -> candle_core::Result<()> {
+    let mut result = Ok(());
+    inplace::rewrite(w, |theta| {
+        let mut state = split(s1, row_len, bounds).into_iter().zip(split(s2, row_len, bounds));
+        let pieces: Vec<_> = split(theta, row_len, bounds).into_iter().map(|t| (t, state.next())).collect();
+        result = over_pieces(pieces, bounds, |rows, (t, s), threads| {
+            let Some((s1, s2)) = s else { candle_core::bail!("optimizer state pieces missing") };
+            let mut g = PIECE.with(RefCell::take);
+            g.resize(t.len(), 0.0);
+            // β = 0: the product overwrites whatever an earlier piece left.
+            let made = make(&mut g, rows, false, threads);
+            if made.is_ok() {
+                step(t, s1, s2, &g);
+            }
+            PIECE.with(|p| p.replace(g));
+            made
+        });
+    })
+    .map_err(inplace::candle_err)?;
+    result
+}
+
+thread_local! {
+    /// The buffer a piece's gradient is made in before it is stepped (a few hundred KB, in L2).
+    static PIECE: RefCell<Vec<f32>> = const { RefCell::new(Vec::new()) };
+}
+
+/// `v` cut where `bounds` (in rows of `row_len`) says.
+fn split<'a>(mut v: &'a mut [f32], row_len: usize, bounds: &[usize]) -> Vec<&'a mut [f32]> {
+    bounds
+        .windows(2)
+        .map(|b| {
+            let (piece, rest) = std::mem::take(&mut v).split_at_mut((b[1] - b[0]) * row_len);
+            v = rest;
+            piece
+        })
+        .collect()
+}
+
+/// `run(rows, piece, threads)` on every piece: one at a time with all the learner's threads when
+/// there is a single piece or a single thread, else the pieces spread over the threads, one
+/// thread each.
+fn over_pieces<T: Send>(pieces: Vec<T>, bounds: &[usize], run: impl Fn(Range<usize>, T, usize) -> candle_core::Result<()> + Sync) -> candle_core::Result<()> {
+    let threads = blas::threads();
+    let rows = |p: usize| bounds[p]..bounds[p + 1];
+    if pieces.len() > 1 && threads > 1 {
+        pieces.into_par_iter().enumerate().try_for_each(|(p, piece)| run(rows(p), piece, 1))
+    } else {
+        pieces.into_iter().enumerate().try_for_each(|(p, piece)| run(rows(p), piece, threads))
+    }
 }
 
 /// `write` for a gradient already computed.
@@ -94,6 +254,7 @@ pub fn write_slice(w: &Tensor, g: &[f32]) -> candle_core::Result<bool> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use anyhow::Context;
     use crate::learning::fused::LinearOp;
     use candle_core::{Device, Var};
 
