@@ -4,6 +4,7 @@ use safethrow::learning::agent::Agent;
 use safethrow::learning::buffer::{ReplayBuffer, Transition};
 use safethrow::learning::hyper::{Algo, LearnerConfig};
 use safethrow::learning::nets::InputSpec;
+use safethrow::learning::params::polyak;
 use safethrow::pipeline::task::{QuadraticBandit, Task};
 use safethrow::pipeline::trainer::Trainer;
 use std::sync::atomic::AtomicBool;
@@ -128,7 +129,7 @@ fn polyak_moves_targets_by_tau() {
     // Move the online weights by +1 everywhere, then average once.
     let shifted = (a.critic_p.vars[0].as_tensor() + 1.0).unwrap();
     a.critic_p.vars[0].set(&shifted).unwrap();
-    a.polyak_critic().unwrap();
+    polyak(&mut a.critic_target, &a.critic_p.live(), a.hp.tau).unwrap();
     let after: Vec<f32> = a.critic_target[0].flatten_all().unwrap().to_vec1().unwrap();
     for (b, t) in before.iter().zip(&after) {
         // target ← (1 − τ)·target + τ·(target + 1) = target + τ.

@@ -3,7 +3,7 @@
 //! save. It owns its parameters' gradient buffers (`param_grads`), which the fused layers write,
 //! and lends its step to the backward for the gradients made in pieces (`StepInBackward`).
 use super::param_grads::{ParamGrads, StepInBackward};
-use super::params::ParamSet;
+use super::params::{ParamSet, Polyak, polyak};
 use super::{blas, inplace, wide};
 use rayon::prelude::*;
 use anyhow::{Context, Result};
@@ -26,26 +26,63 @@ struct StepConstants {
     b1: f32,
     b2: f32,
     eps: f32,
+    /// The Polyak average's weights, (1 − τ, τ), when this step averages.
+    keep: f32,
+    take: f32,
 }
 
 impl StepConstants {
-    fn new(lr: f64, step: u64) -> Self {
+    fn new(lr: f64, step: u64, tau: f64) -> Self {
         let bc1 = 1.0 - BETA1.powi(step as i32);
         let bc2 = 1.0 - BETA2.powi(step as i32);
-        Self { step_size: (lr / bc1) as f32, bc2_sqrt: bc2.sqrt() as f32, b1: BETA1 as f32, b2: BETA2 as f32, eps: EPS as f32 }
+        Self { step_size: (lr / bc1) as f32, bc2_sqrt: bc2.sqrt() as f32, b1: BETA1 as f32, b2: BETA2 as f32, eps: EPS as f32, keep: (1.0 - tau) as f32, take: tau as f32 }
+    }
+
+    /// `step`, or `step_averaging` when handed a target, at AVX2 width where the CPU has it.
+    fn run(self, theta: &mut [f32], m: &mut [f32], v: &mut [f32], g: &[f32], target: Option<&mut [f32]>) {
+        match target {
+            None => wide::run(|| self.step(theta, m, v, g)),
+            Some(a) => wide::run(|| self.step_averaging(theta, m, v, g, a)),
+        }
+    }
+
+    /// `step`, then in the same pass the Polyak average target ← keep·target + take·θ on the
+    /// new θ (`params::polyak`'s expression, so the same bits as averaging after).
+    #[inline(always)]
+    fn step_averaging(self, theta: &mut [f32], m: &mut [f32], v: &mut [f32], g: &[f32], target: &mut [f32]) {
+        let Self { step_size, bc2_sqrt, b1, b2, eps, keep, take } = self;
+        for ((((t, m), v), &g), a) in theta.iter_mut().zip(m.iter_mut()).zip(v.iter_mut()).zip(g).zip(target.iter_mut()) {
+            *m = b1 * *m + (1.0 - b1) * g;
+            *v = b2 * *v + (1.0 - b2) * g * g;
+            *t -= step_size * *m / (v.sqrt() / bc2_sqrt + eps);
+            *a = keep * *a + take * *t;
+        }
     }
 
     /// torch's update, element by element: m ← β₁m + (1−β₁)g, v ← β₂v + (1−β₂)g²,
     /// θ ← θ − step·m / (√v / √(1−β₂ᵗ) + ε).
     #[inline(always)]
     fn step(self, theta: &mut [f32], m: &mut [f32], v: &mut [f32], g: &[f32]) {
-        let Self { step_size, bc2_sqrt, b1, b2, eps } = self;
+        let Self { step_size, bc2_sqrt, b1, b2, eps, .. } = self;
         // Zipped iterators carry no bounds checks, so this loop vectorises.
         for (((t, m), v), &g) in theta.iter_mut().zip(m.iter_mut()).zip(v.iter_mut()).zip(g) {
             *m = b1 * *m + (1.0 - b1) * g;
             *v = b2 * *v + (1.0 - b2) * g * g;
             *t -= step_size * *m / (v.sqrt() / bc2_sqrt + eps);
         }
+    }
+}
+
+/// `k.run` on one parameter, split over the learner's threads when it is large (element by
+/// element, so the split changes no bit).
+fn step_parameter(k: StepConstants, theta: &mut [f32], m: &mut [f32], v: &mut [f32], g: &[f32], target: Option<&mut [f32]>) {
+    if blas::threads() <= 1 || theta.len() < 2 * PAR_CHUNK {
+        return k.run(theta, m, v, g, target);
+    }
+    let parts = theta.par_chunks_mut(PAR_CHUNK).zip(m.par_chunks_mut(PAR_CHUNK)).zip(v.par_chunks_mut(PAR_CHUNK)).zip(g.par_chunks(PAR_CHUNK));
+    match target {
+        None => parts.for_each(|(((t, m), v), g)| k.run(t, m, v, g, None)),
+        Some(a) => parts.zip(a.par_chunks_mut(PAR_CHUNK)).for_each(|((((t, m), v), g), a)| k.run(t, m, v, g, Some(a))),
     }
 }
 
@@ -69,25 +106,40 @@ impl Adam {
     /// Backpropagates `loss` and takes one step on `params` (those this optimizer was made for):
     /// in the backward for the gradients made in pieces, unless `last_grads` wants them whole.
     pub fn minimize(&mut self, params: &ParamSet, loss: &Tensor) -> Result<()> {
+        self.minimize_averaging(params, loss, None)
+    }
+
+    /// `minimize`, and with `average` each parameter averaged into its Polyak target after its
+    /// step, in the step's own pass (the new θ is still in registers; read again for a pass of
+    /// its own it was a third of the average's memory traffic).
+    pub fn minimize_averaging(&mut self, params: &ParamSet, loss: &Tensor, average: Option<Polyak>) -> Result<()> {
+        if let Some(p) = average {
+            anyhow::ensure!(p.targets.len() == params.vars.len(), "{} Polyak targets for {} parameters", p.targets.len(), params.vars.len());
+        }
         self.step += 1;
-        let k = StepConstants::new(self.lr, self.step);
-        let lend = self.last_grads.is_none().then(|| StepInBackward { step: Arc::new(move |t, m, v, g| wide::run(|| k.step(t, m, v, g))), state: std::mem::take(&mut self.moments) });
+        let k = StepConstants::new(self.lr, self.step, average.map_or(0.0, |p| p.tau));
+        let lend = self.last_grads.is_none().then(|| StepInBackward {
+            step: Arc::new(move |t, m, v, g, a| k.run(t, m, v, g, a)),
+            state: std::mem::take(&mut self.moments),
+            targets: average.map(|p| p.targets.to_vec()),
+        });
         let (store, lent) = self.grads.backward_stepping(loss, lend);
         if let Some(lent) = lent {
             self.moments = lent.state;
         }
-        self.step_the_rest(params, &store?, k)
+        self.step_the_rest(params, &store?, k, average)
     }
 
-    /// The step on every parameter that has a gradient and was not stepped in the backward (a
-    /// parameter the loss never touched keeps its value and moments, as torch skips parameters
-    /// whose grad is None).
-    fn step_the_rest(&mut self, params: &ParamSet, grads: &GradStore, k: StepConstants) -> Result<()> {
+    /// The step (and average) on every parameter that was not stepped in the backward. One the
+    /// loss never touched keeps its value and moments, as torch skips parameters whose grad is
+    /// None, and is still averaged.
+    fn step_the_rest(&mut self, params: &ParamSet, grads: &GradStore, k: StepConstants, average: Option<Polyak>) -> Result<()> {
         anyhow::ensure!(self.moments.len() == params.vars.len(), "Adam's moments were lost in a failed backward");
         if let Some(seen) = self.last_grads.as_mut() {
             seen.clear();
         }
         for (i, var) in params.vars.iter().enumerate() {
+            let target = average.map(|p| &p.targets[i]);
             if self.grads.stepped(i) {
                 anyhow::ensure!(grads.get(var.as_tensor()).is_none(), "parameter {} was stepped in the backward and also has a gradient from candle", params.names[i]);
                 continue;
@@ -97,7 +149,12 @@ impl Adam {
             let stored = grads.get(var.as_tensor()).map(|g| inplace::read(g, |g| g.to_vec())).transpose()?;
             let summed;
             let g: &[f32] = match (self.grads.get(i), &stored) {
-                (None, None) => continue,
+                (None, None) => {
+                    if let (Some(t), Some(p)) = (target, average) {
+                        polyak(&mut [t.clone()], &[var.as_tensor().clone()], p.tau)?;
+                    }
+                    continue;
+                }
                 (Some(d), None) => d,
                 (None, Some(s)) => s,
                 (Some(d), Some(s)) => {
@@ -109,16 +166,13 @@ impl Adam {
             if let Some(seen) = self.last_grads.as_mut() {
                 seen.insert(params.names[i].clone(), g.to_vec());
             }
-            anyhow::ensure!(g.len() == m.len() && var.elem_count() == m.len(), "gradient and parameter sizes differ");
-            inplace::rewrite(var.as_tensor(), |theta| {
-                // Element by element, so splitting it over the learner's threads changes no bit.
-                if blas::threads() > 1 && theta.len() >= 2 * PAR_CHUNK {
-                    let parts = theta.par_chunks_mut(PAR_CHUNK).zip(m.par_chunks_mut(PAR_CHUNK)).zip(v.par_chunks_mut(PAR_CHUNK)).zip(g.par_chunks(PAR_CHUNK));
-                    parts.for_each(|(((t, m), v), g)| wide::run(|| k.step(t, m, v, g)));
-                } else {
-                    wide::run(|| k.step(theta, m, v, g));
-                }
+            anyhow::ensure!(g.len() == m.len() && var.elem_count() == m.len() && target.is_none_or(|t| t.elem_count() == m.len()), "gradient, parameter and target sizes differ");
+            let mut averaged = Ok(());
+            inplace::rewrite(var.as_tensor(), |theta| match target {
+                None => step_parameter(k, theta, m, v, g, None),
+                Some(t) => averaged = inplace::rewrite(t, |a| step_parameter(k, theta, m, v, g, Some(a))),
             })?;
+            averaged?;
         }
         Ok(())
     }
@@ -202,6 +256,53 @@ mod tests {
         assert_ne!(values(&during)?[0], start[0], "the weight must move");
         assert_eq!(values(&during)?, values(&after)?, "parameters");
         assert_eq!(adam_during.moments, adam_after.moments, "moments");
+        Ok(())
+    }
+
+    /// Averaged into Polyak targets in the step's own pass (in the backward for the weight made
+    /// in pieces, after it when `last_grads` asks for whole gradients), the parameters and
+    /// targets are those of stepping first and then `params::polyak`, bit for bit; a parameter
+    /// the loss never reads is averaged all the same.
+    #[test]
+    fn averaging_in_the_step_equals_averaging_after() -> Result<()> {
+        let (rows, fan_in, fan_out) = (8, 1100, 256);
+        let x = Tensor::from_vec((0..rows * fan_in).map(|i| ((i * 37 % 29) as f32 - 14.0) * 0.01).collect(), (rows, fan_in), &Device::Cpu)?;
+        let with_spare = || -> Result<ParamSet> {
+            let mut rng = ChaCha8Rng::seed_from_u64(7);
+            let mut b = ParamBuilder::new("dense", &mut rng);
+            b.uniform("w", &[fan_in, fan_out], 0.05)?;
+            b.uniform("b", &[fan_out], 0.05)?;
+            b.uniform("unread", &[5], 0.05)?;
+            b.build()
+        };
+        let tau = 0.3;
+        let mut ends = Vec::new();
+        for variant in ["in the backward", "after the backward", "polyak after"] {
+            let p = with_spare()?;
+            let targets: Vec<Tensor> = p.vars.iter().map(|v| Ok((v.as_tensor() * 0.5)?.copy()?)).collect::<Result<_>>()?;
+            let mut adam = Adam::new(&p, 1e-2);
+            if variant == "after the backward" {
+                adam.last_grads = Some(HashMap::new());
+            }
+            for _ in 0..3 {
+                let l = loss(&p, &[&x])?;
+                if variant == "polyak after" {
+                    adam.minimize(&p, &l)?;
+                    polyak(&mut targets.clone(), &p.live(), tau)?;
+                } else {
+                    adam.minimize_averaging(&p, &l, Some(Polyak { targets: &targets, tau }))?;
+                }
+            }
+            assert_eq!(adam.grads.stepped(0), variant != "after the backward", "{variant}");
+            let t: Vec<Vec<f32>> = targets.iter().map(|t| Ok(t.flatten_all()?.to_vec1::<f32>()?)).collect::<Result<_>>()?;
+            ends.push((variant, values(&p)?, t));
+        }
+        let (_, params, targets) = &ends[2];
+        assert!(targets[2].iter().zip(&params[2]).all(|(t, p)| t != p) && targets[0] != params[0], "targets must trail the parameters");
+        for (variant, p, t) in &ends[..2] {
+            assert_eq!(p, params, "parameters, {variant}");
+            assert_eq!(t, targets, "targets, {variant}");
+        }
         Ok(())
     }
 

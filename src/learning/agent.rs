@@ -6,7 +6,7 @@ use super::buffer::Batch;
 use super::hyper::{Algo, LearnerConfig};
 use super::nets::{ActorNet, CriticNet, InputSpec};
 use super::noise::normal_tensor;
-use super::params::{ParamBuilder, ParamSet, polyak};
+use super::params::{ParamBuilder, ParamSet};
 use super::policy::{Explore, Policy};
 use super::{sac, td3};
 use anyhow::{Context, Result, bail};
@@ -171,17 +171,6 @@ impl Agent {
         let view = self.critic_p.detached();
         let features = if self.hp.reuse_critic_features { critic_loss_features.detach() } else { self.critic.features(&view, obs)? };
         Ok((view, features))
-    }
-
-    pub fn polyak_critic(&mut self) -> Result<()> {
-        polyak(&mut self.critic_target, &self.critic_p.live(), self.hp.tau)
-    }
-
-    pub fn polyak_actor(&mut self) -> Result<()> {
-        if let Some(t) = self.actor_target.as_mut() {
-            polyak(t, &self.actor_p.live(), self.hp.tau)?;
-        }
-        Ok(())
     }
 
     /// A frozen copy of the actor for workers and evaluation (in f32 whatever the learner's

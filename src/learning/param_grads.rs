@@ -24,8 +24,9 @@ use std::sync::Arc;
 /// weights' and bias's for candle (None where they landed in the buffers or are not wanted).
 pub type LayerGrads = (Option<Vec<f32>>, Option<Tensor>, Option<Tensor>);
 
-/// An element-wise step θ, s₁, s₂ ← step(θ, s₁, s₂, g) over equal-length slices.
-pub type ElementStep = Arc<dyn Fn(&mut [f32], &mut [f32], &mut [f32], &[f32]) + Send + Sync>;
+/// An element-wise step θ, s₁, s₂ ← step(θ, s₁, s₂, g) over equal-length slices, which also
+/// averages the stepped θ into a Polyak target when it is handed one.
+pub type ElementStep = Arc<dyn Fn(&mut [f32], &mut [f32], &mut [f32], &[f32], Option<&mut [f32]>) + Send + Sync>;
 
 /// An optimizer's element-wise step with two state values per element (Adam's moments), lent to
 /// a backward so that it steps the parameters whose gradients come in pieces.
@@ -33,6 +34,8 @@ pub struct StepInBackward {
     pub step: ElementStep,
     /// Per parameter, in the set's order: its two state vectors.
     pub state: Vec<[Vec<f32>; 2]>,
+    /// Per parameter, the Polyak target the step averages into, when this update averages.
+    pub targets: Option<Vec<Tensor>>,
 }
 
 /// One buffer per parameter of a `ParamSet`, in its order.
@@ -155,7 +158,7 @@ pub fn write_rows(w: &Tensor, row_len: usize, bounds: &[usize], make: &MakePiece
         let mut active = a.borrow_mut();
         let grads = active.as_mut()?;
         let i = grads.ids.iter().position(|id| *id == w.id())?;
-        let lent = grads.stepping.as_mut().map(|s| (s.step.clone(), std::mem::take(&mut s.state[i])));
+        let lent = grads.stepping.as_mut().map(|s| (s.step.clone(), std::mem::take(&mut s.state[i]), s.targets.as_ref().and_then(|t| t.get(i).cloned())));
         Some((i, std::mem::take(&mut grads.bufs[i]), grads.written[i] || grads.stepped[i], lent))
     });
     let Some((i, mut buf, met, mut lent)) = taken else { return Ok(false) };
@@ -165,7 +168,7 @@ pub fn write_rows(w: &Tensor, row_len: usize, bounds: &[usize], make: &MakePiece
     } else {
         match &mut lent {
             Some(_) if met => Err(met_twice()),
-            Some((step, [s1, s2])) if s1.len() == n && s2.len() == n => step_pieces(w, row_len, bounds, step, s1, s2, make),
+            Some((step, [s1, s2], target)) if s1.len() == n && s2.len() == n && target.as_ref().is_none_or(|t| t.elem_count() == n) => step_pieces(w, target.as_ref(), row_len, bounds, step, s1, s2, make),
             Some(_) => Err(candle_core::Error::Msg(format!("optimizer state of the wrong size for a tensor of {n}"))),
             None if buf.len() == n => over_pieces(split(&mut buf, row_len, bounds), bounds, |rows, dst, threads| make(dst, rows, met, threads)),
             None => Err(candle_core::Error::Msg(format!("parameter gradient buffer of {} values for a tensor of {n}", buf.len()))),
@@ -176,7 +179,7 @@ pub fn write_rows(w: &Tensor, row_len: usize, bounds: &[usize], make: &MakePiece
         let grads = active.as_mut().ok_or_else(|| candle_core::Error::Msg("parameter gradients lost during backward".into()))?;
         grads.bufs[i] = buf;
         let stepped = lent.is_some();
-        if let (Some((_, state)), Some(s)) = (lent, grads.stepping.as_mut()) {
+        if let (Some((_, state, _)), Some(s)) = (lent, grads.stepping.as_mut()) {
             s.state[i] = state;
         }
         let done = if stepped { &mut grads.stepped } else { &mut grads.written };
@@ -186,26 +189,41 @@ pub fn write_rows(w: &Tensor, row_len: usize, bounds: &[usize], make: &MakePiece
     result.map(|()| true)
 }
 
-/// θ, s₁ and s₂ stepped piece by piece, each on its gradient as soon as `make` has made it.
-fn step_pieces(w: &Tensor, row_len: usize, bounds: &[usize], step: &ElementStep, s1: &mut [f32], s2: &mut [f32], make: &MakePiece) -> candle_core::Result<()> {
-    let mut result = Ok(());
-    inplace::rewrite(w, |theta| {
+/// θ, s₁ and s₂ stepped piece by piece, each on its gradient as soon as `make` has made it (and
+/// averaged into `target` when there is one).
+#[allow(clippy::too_many_arguments)]
+fn step_pieces(w: &Tensor, target: Option<&Tensor>, row_len: usize, bounds: &[usize], step: &ElementStep, s1: &mut [f32], s2: &mut [f32], make: &MakePiece) -> candle_core::Result<()> {
+    let mut on = move |theta: &mut [f32], target: Option<&mut [f32]>| {
         let mut state = split(s1, row_len, bounds).into_iter().zip(split(s2, row_len, bounds));
-        let pieces: Vec<_> = split(theta, row_len, bounds).into_iter().map(|t| (t, state.next())).collect();
-        result = over_pieces(pieces, bounds, |rows, (t, s), threads| {
+        let mut targets = target.map(|t| split(t, row_len, bounds).into_iter());
+        let pieces: Vec<_> = split(theta, row_len, bounds).into_iter().map(|t| (t, state.next(), targets.as_mut().and_then(Iterator::next))).collect();
+        over_pieces(pieces, bounds, |rows, (t, s, a), threads| {
             let Some((s1, s2)) = s else { candle_core::bail!("optimizer state pieces missing") };
             let mut g = PIECE.with(RefCell::take);
-            g.resize(t.len(), 0.0);
+            if g.len() < t.len() {
+                g.resize(t.len(), 0.0);
+            }
+            let g_piece = &mut g[..t.len()];
             // β = 0: the product overwrites whatever an earlier piece left.
-            let made = make(&mut g, rows, false, threads);
+            let made = make(g_piece, rows, false, threads);
             if made.is_ok() {
-                step(t, s1, s2, &g);
+                step(t, s1, s2, g_piece, a);
             }
             PIECE.with(|p| p.replace(g));
             made
-        });
-    })
-    .map_err(inplace::candle_err)?;
+        })
+    };
+    let mut result = Ok(());
+    let rewritten = match target {
+        Some(target) => inplace::rewrite(w, |theta| {
+            let inner = inplace::rewrite(target, |a| result = on(theta, Some(a)));
+            if let Err(e) = inner {
+                result = Err(inplace::candle_err(e));
+            }
+        }),
+        None => inplace::rewrite(w, |theta| result = on(theta, None)),
+    };
+    rewritten.map_err(inplace::candle_err)?;
     result
 }
 

@@ -119,6 +119,14 @@ fn average_into(target: &mut [f32], online: &[f32], keep: f32, take: f32) {
     }
 }
 
+/// A network's Polyak targets and τ, for an optimizer that averages in its step's own pass
+/// (`Adam::minimize_averaging`), as `polyak` would after it.
+#[derive(Clone, Copy)]
+pub struct Polyak<'a> {
+    pub targets: &'a [Tensor],
+    pub tau: f64,
+}
+
 /// Polyak averaging, target ← (1 − τ)·target + τ·online, as Stable-Baselines3's polyak_update.
 /// In place: the targets are deep copies nothing else holds (see `snapshot`).
 pub fn polyak(target: &mut [Tensor], online: &[Tensor], tau: f64) -> Result<()> {

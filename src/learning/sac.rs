@@ -1,9 +1,11 @@
 //! Soft Actor-Critic losses, in Stable-Baselines3's order: the entropy coefficient first (with
 //! the pre-update α used throughout), then the twin critics, then the actor against the updated
-//! critic, then Polyak averaging of the critic target.
+//! critic, then Polyak averaging of the critic target (taken in the critic's step, which leaves
+//! the same target: the critic is not changed after it).
 use super::agent::{Agent, UpdateStats};
 use super::buffer::Batch;
 use super::nets::{ActorNet, min_heads};
+use super::params::Polyak;
 use anyhow::{Context, Result};
 use candle_core::{D, Tensor};
 
@@ -56,15 +58,15 @@ pub fn update(agent: &mut Agent, batch: &Batch) -> Result<UpdateStats> {
     let features = agent.critic.features(&critic_live, &batch.obs)?;
     let q = agent.critic.q_from_features(&critic_live, &features, &batch.act)?;
     let critic_loss = (q.broadcast_sub(&target)?.sqr()?.sum_keepdim(1)?.mean_all()? * 0.5)?;
-    agent.critic_opt.minimize(&agent.critic_p, &critic_loss)?;
+    // The target is averaged in the step's own pass: the critic's θ is final once stepped.
+    let average = Polyak { targets: &agent.critic_target, tau: agent.hp.tau };
+    agent.critic_opt.minimize_averaging(&agent.critic_p, &critic_loss, Some(average))?;
 
     // Actor: mean(α log π − min_i Q_i(s, a_π)) through the updated, gradient-free critic.
     let (critic_view, features) = agent.critic_view_for_actor(&features, &batch.obs)?;
     let q_pi = min_heads(&agent.critic.q_from_features(&critic_view, &features, &act_pi)?)?;
     let actor_loss = ((logp_pi * alpha)? - q_pi)?.mean_all()?;
     agent.actor_opt.minimize(&agent.actor_p, &actor_loss)?;
-
-    agent.polyak_critic()?;
     Ok(UpdateStats {
         critic_loss: critic_loss.to_scalar::<f32>()? as f64,
         actor_loss: Some(actor_loss.to_scalar::<f32>()? as f64),

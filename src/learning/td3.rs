@@ -4,6 +4,7 @@
 use super::agent::{Agent, UpdateStats};
 use super::buffer::Batch;
 use super::nets::min_heads;
+use super::params::Polyak;
 use anyhow::Result;
 
 pub fn update(agent: &mut Agent, batch: &Batch) -> Result<UpdateStats> {
@@ -24,21 +25,24 @@ pub fn update(agent: &mut Agent, batch: &Batch) -> Result<UpdateStats> {
         agent.bellman(batch, &next_q)?
     };
 
-    // Critics: Σ_heads MSE(Q_i, y) (no ½, as SB3's TD3).
+    // Critics: Σ_heads MSE(Q_i, y) (no ½, as SB3's TD3). On the updates that step the actor,
+    // both targets are averaged in the steps' own passes (the critic's θ is final once stepped:
+    // the actor loss reads it without changing it).
+    let delayed = agent.updates.is_multiple_of(agent.hp.policy_delay());
+    let tau = agent.hp.tau;
     let critic_live = agent.critic_p.live();
     let features = agent.critic.features(&critic_live, &batch.obs)?;
     let q = agent.critic.q_from_features(&critic_live, &features, &batch.act)?;
     let critic_loss = q.broadcast_sub(&target)?.sqr()?.sum_keepdim(1)?.mean_all()?;
-    agent.critic_opt.minimize(&agent.critic_p, &critic_loss)?;
+    agent.critic_opt.minimize_averaging(&agent.critic_p, &critic_loss, delayed.then_some(Polyak { targets: &agent.critic_target, tau }))?;
 
     let mut actor_loss = None;
-    if agent.updates.is_multiple_of(agent.hp.policy_delay()) {
+    if delayed {
         let (a_pi, _) = agent.actor.forward(&agent.actor_p.live(), &batch.obs)?;
         let (critic_view, features) = agent.critic_view_for_actor(&features, &batch.obs)?;
         let loss = (agent.critic.q1_from_features(&critic_view, &features, &a_pi)?.mean_all()? * -1.0)?;
-        agent.actor_opt.minimize(&agent.actor_p, &loss)?;
-        agent.polyak_critic()?;
-        agent.polyak_actor()?;
+        let actor_target = agent.actor_target.as_deref().map(|targets| Polyak { targets, tau });
+        agent.actor_opt.minimize_averaging(&agent.actor_p, &loss, actor_target)?;
         actor_loss = Some(loss.to_scalar::<f32>()? as f64);
     }
     Ok(UpdateStats { critic_loss: critic_loss.to_scalar::<f32>()? as f64, actor_loss, ent_coef: None, ent_coef_loss: None })
