@@ -11,7 +11,7 @@ command -v perf > /dev/null || { echo "profile_update.sh: perf is not installed"
 cargo build --release --quiet
 bin=$(mktemp) data=$(mktemp)
 trap 'rm -f "$bin" "$data"' EXIT
-cp target/release/safethrow "$bin"
+cp target/release/safethrow "$bin" && chmod +x "$bin"
 args="bench learner --algo $algo --repr pfr --grid $grid --threads 1 --seconds $seconds"
 # shellcheck disable=SC2086
 speed=$(perf record -F 499 -g -o "$data" "$bin" $args 2>&1 | grep 'updates/s')
@@ -21,6 +21,6 @@ out=results/bench/profile_${algo}_pfr${grid}.txt
   echo "# commit $(git rev-parse --short HEAD), $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) cores, $(date -u +%F); nothing else of ours running"
   echo "# this run: $speed"
   echo "# perf report --no-children --sort symbol -g none: self time by symbol, of this process's samples"
-  perf report -i "$data" --no-children --sort symbol -g none 2> /dev/null | grep '%' | grep -v '^#' | head -40
+  perf report -i "$data" --no-children --sort symbol -g none 2> /dev/null | grep '%' | grep -v '^#' | sed -n '1,40p'
 } > "$out"
 echo "wrote $out"
