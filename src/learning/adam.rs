@@ -50,26 +50,29 @@ impl StepConstants {
     /// new θ (`params::polyak`'s expression, so the same bits as averaging after).
     #[inline(always)]
     fn step_averaging(self, theta: &mut [f32], m: &mut [f32], v: &mut [f32], g: &[f32], target: &mut [f32]) {
-        let Self { step_size, bc2_sqrt, b1, b2, eps, keep, take } = self;
+        let (keep, take) = (self.keep, self.take);
         for ((((t, m), v), &g), a) in theta.iter_mut().zip(m.iter_mut()).zip(v.iter_mut()).zip(g).zip(target.iter_mut()) {
-            *m = b1 * *m + (1.0 - b1) * g;
-            *v = b2 * *v + (1.0 - b2) * g * g;
-            *t -= step_size * *m / (v.sqrt() / bc2_sqrt + eps);
+            self.element(t, m, v, g);
             *a = keep * *a + take * *t;
         }
     }
 
-    /// torch's update, element by element: m ← β₁m + (1−β₁)g, v ← β₂v + (1−β₂)g²,
-    /// θ ← θ − step·m / (√v / √(1−β₂ᵗ) + ε).
     #[inline(always)]
     fn step(self, theta: &mut [f32], m: &mut [f32], v: &mut [f32], g: &[f32]) {
-        let Self { step_size, bc2_sqrt, b1, b2, eps, .. } = self;
         // Zipped iterators carry no bounds checks, so this loop vectorises.
         for (((t, m), v), &g) in theta.iter_mut().zip(m.iter_mut()).zip(v.iter_mut()).zip(g) {
-            *m = b1 * *m + (1.0 - b1) * g;
-            *v = b2 * *v + (1.0 - b2) * g * g;
-            *t -= step_size * *m / (v.sqrt() / bc2_sqrt + eps);
+            self.element(t, m, v, g);
         }
+    }
+
+    /// torch's update of one element: m ← β₁m + (1−β₁)g, v ← β₂v + (1−β₂)g²,
+    /// θ ← θ − step·m / (√v / √(1−β₂ᵗ) + ε).
+    #[inline(always)]
+    fn element(self, t: &mut f32, m: &mut f32, v: &mut f32, g: f32) {
+        let Self { step_size, bc2_sqrt, b1, b2, eps, .. } = self;
+        *m = b1 * *m + (1.0 - b1) * g;
+        *v = b2 * *v + (1.0 - b2) * g * g;
+        *t -= step_size * *m / (v.sqrt() / bc2_sqrt + eps);
     }
 }
 
