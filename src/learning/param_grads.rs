@@ -7,10 +7,11 @@
 //! candle nothing for it. The values are the same: 0 + g is g.
 //!
 //! An optimizer may also step in the backward (`StepInBackward`): a gradient made in pieces
-//! (`write_rows`: the dense layer after the convolutions, 1 M weights) is then stepped piece by
-//! piece as each is made, while it is in cache, and never goes out to memory and back. Its
-//! buffer, zeroed by the product before each piece is written (the first touch of 4 MB) and read
-//! again by the step, is not used at all. The step is the same per element, so the bits are too.
+//! (`write_rows`: every f32 dense layer's weights, in one piece for the small ones and in ~31 for
+//! the 1 M weights after the convolutions) is then stepped piece by piece as each is made, while
+//! it is in cache, and never goes out to memory and back. Its buffer, zeroed by the product before
+//! each piece is written (the first touch of 4 MB) and read again by the step, is not used at all.
+//! The step is the same per element, so the bits are too.
 use super::{blas, inplace};
 use anyhow::Result;
 use candle_core::backprop::GradStore;
