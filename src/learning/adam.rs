@@ -3,7 +3,7 @@
 //! save. It owns its parameters' gradient buffers (`param_grads`), which the fused layers write,
 //! and lends its step to the backward for the gradients made in pieces (`StepInBackward`).
 use super::param_grads::{ParamGrads, StepInBackward};
-use super::params::{ParamSet, Polyak, polyak};
+use super::params::{ParamSet, Polyak, averaged, polyak, polyak_weights};
 use super::{blas, inplace, wide};
 use rayon::prelude::*;
 use anyhow::{Context, Result};
@@ -35,7 +35,8 @@ impl StepConstants {
     fn new(lr: f64, step: u64, tau: f64) -> Self {
         let bc1 = 1.0 - BETA1.powi(step as i32);
         let bc2 = 1.0 - BETA2.powi(step as i32);
-        Self { step_size: (lr / bc1) as f32, bc2_sqrt: bc2.sqrt() as f32, b1: BETA1 as f32, b2: BETA2 as f32, eps: EPS as f32, keep: (1.0 - tau) as f32, take: tau as f32 }
+        let (keep, take) = polyak_weights(tau);
+        Self { step_size: (lr / bc1) as f32, bc2_sqrt: bc2.sqrt() as f32, b1: BETA1 as f32, b2: BETA2 as f32, eps: EPS as f32, keep, take }
     }
 
     /// `step`, or `step_averaging` when handed a target, at AVX2 width where the CPU has it.
@@ -47,13 +48,13 @@ impl StepConstants {
     }
 
     /// `step`, then in the same pass the Polyak average target ← keep·target + take·θ on the
-    /// new θ (`params::polyak`'s expression, so the same bits as averaging after).
+    /// new θ (`params::averaged`, `polyak`'s own expression: the same bits as averaging after).
     #[inline(always)]
     fn step_averaging(self, theta: &mut [f32], m: &mut [f32], v: &mut [f32], g: &[f32], target: &mut [f32]) {
         let (keep, take) = (self.keep, self.take);
         for ((((t, m), v), &g), a) in theta.iter_mut().zip(m.iter_mut()).zip(v.iter_mut()).zip(g).zip(target.iter_mut()) {
             self.element(t, m, v, g);
-            *a = keep * *a + take * *t;
+            *a = averaged(*a, *t, keep, take);
         }
     }
 

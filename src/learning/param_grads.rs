@@ -113,10 +113,10 @@ pub fn write(w: &Tensor, f: impl FnOnce(&mut [f32], bool) -> candle_core::Result
         let mut active = a.borrow_mut();
         let grads = active.as_mut()?;
         let i = grads.ids.iter().position(|id| *id == w.id())?;
-        Some((i, std::mem::take(&mut grads.bufs[i]), grads.written[i]))
+        Some((i, std::mem::take(&mut grads.bufs[i]), grads.written[i], grads.stepped[i]))
     });
-    let Some((i, mut buf, accumulate)) = taken else { return Ok(false) };
-    let result = if stepped_already(i) {
+    let Some((i, mut buf, accumulate, stepped)) = taken else { return Ok(false) };
+    let result = if stepped {
         Err(met_twice())
     } else if buf.len() == w.elem_count() {
         f(&mut buf, accumulate)
@@ -131,10 +131,6 @@ pub fn write(w: &Tensor, f: impl FnOnce(&mut [f32], bool) -> candle_core::Result
         Ok::<_, candle_core::Error>(())
     })?;
     result.map(|()| true)
-}
-
-fn stepped_already(i: usize) -> bool {
-    ACTIVE.with(|a| a.borrow().as_ref().is_some_and(|g| g.stepped(i)))
 }
 
 /// A parameter stepped in the backward on one gradient cannot take another: none of the

@@ -112,10 +112,22 @@ impl ParamSet {
     }
 }
 
+/// The Polyak average's weights in f32, (keep, take) = (1 − τ, τ).
+pub fn polyak_weights(tau: f64) -> (f32, f32) {
+    ((1.0 - tau) as f32, tau as f32)
+}
+
+/// One element of the Polyak average: the expression both `polyak` and Adam's averaging step
+/// (`Adam::minimize_averaging`) use, so that the two give the same bits.
+#[inline(always)]
+pub fn averaged(target: f32, online: f32, keep: f32, take: f32) -> f32 {
+    keep * target + take * online
+}
+
 #[inline(always)]
 fn average_into(target: &mut [f32], online: &[f32], keep: f32, take: f32) {
     for (t, o) in target.iter_mut().zip(online) {
-        *t = keep * *t + take * o;
+        *t = averaged(*t, *o, keep, take);
     }
 }
 
@@ -130,7 +142,7 @@ pub struct Polyak<'a> {
 /// Polyak averaging, target ← (1 − τ)·target + τ·online, as Stable-Baselines3's polyak_update.
 /// In place: the targets are deep copies nothing else holds (see `snapshot`).
 pub fn polyak(target: &mut [Tensor], online: &[Tensor], tau: f64) -> Result<()> {
-    let (keep, take) = ((1.0 - tau) as f32, tau as f32);
+    let (keep, take) = polyak_weights(tau);
     for (t, o) in target.iter_mut().zip(online) {
         anyhow::ensure!(t.elem_count() == o.elem_count(), "polyak: target and online sizes differ");
         super::inplace::read(o, |o| super::inplace::rewrite(t, |t| super::wide::run(|| average_into(t, o, keep, take))))??;
