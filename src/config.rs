@@ -147,6 +147,31 @@ pub struct PfrConfig {
     pub obstacle_reach: f64,
     /// Obstacle height whose repulsion has amplitude 1 (m); lower obstacles repel less.
     pub reference_height: f64,
+    /// The values beside the grid (see `PfrState`).
+    pub state: PfrState,
+}
+
+/// What the PFR state carries beside the grid.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PfrState {
+    /// The paper's "State Representation": every state holds the kernel block, the object's and
+    /// the basket's positions and their distances (d, d_x, d_y), 13 values; the variants differ
+    /// only in how obstacles are represented (the basket is in the grid as well).
+    Paper,
+    /// The kernel block and the object's position only (7 values): what runs made before
+    /// `pfr.state` existed read. Constant for one object, so the grid is all that varies.
+    KernelObject,
+}
+
+impl PfrState {
+    /// How many of the EPR row's leading values ride beside the grid.
+    pub fn extra(self) -> usize {
+        match self {
+            PfrState::Paper => 13,
+            PfrState::KernelObject => 7,
+        }
+    }
 }
 
 impl Default for Config {
@@ -204,7 +229,7 @@ impl Default for SceneConfig {
 
 impl Default for PfrConfig {
     fn default() -> Self {
-        Self { grid: 15, basket_length_scale: 0.25, obstacle_reach: 0.12, reference_height: 0.7 }
+        Self { grid: 15, basket_length_scale: 0.25, obstacle_reach: 0.12, reference_height: 0.7, state: PfrState::Paper }
     }
 }
 

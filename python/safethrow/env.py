@@ -31,7 +31,8 @@ class ThrowEnv(gym.Env):
     draw follows the scene seed; default off, as for evaluation).
 
     Observations: EPR a float32 vector of 13 + 6K values; PFR a dict with ``grid`` (1, M, M) and
-    ``proprio`` (the kernel block and the object position, 7 values). ``info`` after the step:
+    ``proprio`` (the values the config's ``pfr.state`` puts beside the grid: by default the paper's
+    13, the kernel block, object and basket positions and their distances). ``info`` after the step:
     ``success``, ``landed``, ``collision``, ``valid`` (False when MuJoCo warned: such a throw is not
     physics), ``landing`` (first touch after release), ``final_pos``, ``release`` (t, pos, vel),
     ``d_g``, ``end`` (why the simulation stopped), ``obstacles``, ``scene_seed``."""

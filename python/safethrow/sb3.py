@@ -78,7 +78,7 @@ class ThrowVecEnv(VecEnv):
 
 class PfrCnn(BaseFeaturesExtractor):
     """The paper's PFR encoder: grid (1, M, M) → conv16 3×3 → ReLU → conv32 3×3 → ReLU →
-    flatten → Linear 256 → ReLU, concatenated with the 7 proprioceptive values (263 features).
+    flatten → Linear 256 → ReLU, concatenated with the values beside the grid (``proprio``: 13 by default, 269 features).
     Use with ``MultiInputPolicy`` and ``policy_kwargs=dict(features_extractor_class=PfrCnn)``."""
 
     def __init__(self, observation_space: gym_spaces.Dict):

@@ -2,30 +2,26 @@
 import numpy as np
 from gymnasium import spaces
 
-#: The kernel block (j_i, j_f, t_r, θ) and the object position: the values beside the PFR grid.
-PROPRIO = 7
-
-
 def action_space() -> spaces.Box:
     return spaces.Box(-1.0, 1.0, (4,), np.float32)
 
 
 def observation_space(repr: str, obs_dim: int, grid: int | None) -> spaces.Space:
-    """EPR: a Box of 13 + 6K values. PFR: a Dict of the grid (1, M, M) and the 7 proprioceptive
-    values."""
+    """EPR: a Box of 13 + 6K values. PFR: a Dict of the grid (1, M, M) and the values after it
+    (`pfr.state`: the paper's 13, or the kernel block and object position, 7)."""
     if repr == "epr":
         return spaces.Box(-np.inf, np.inf, (obs_dim,), np.float32)
     return spaces.Dict(
         {
             "grid": spaces.Box(-np.inf, np.inf, (1, grid, grid), np.float32),
-            "proprio": spaces.Box(-np.inf, np.inf, (PROPRIO,), np.float32),
+            "proprio": spaces.Box(-np.inf, np.inf, (obs_dim - grid * grid,), np.float32),
         }
     )
 
 
 def split_rows(rows: np.ndarray, repr: str, grid: int | None):
     """Rows [N, D] as the Rust task lays them out → batched observations (EPR: the rows; PFR:
-    a dict of [N, 1, M, M] and [N, 7])."""
+    a dict of [N, 1, M, M] and [N, extra])."""
     if repr == "epr":
         return rows
     n, m = rows.shape[0], grid

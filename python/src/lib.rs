@@ -13,7 +13,7 @@ use pyo3::types::{PyDict, PyList};
 use safethrow::config::Config;
 use safethrow::pipeline::batch::BatchEnv;
 use safethrow::pipeline::settings::{Obstacles, Repr};
-use safethrow::pipeline::task::{PFR_EXTRA, Task, ThrowTask};
+use safethrow::pipeline::task::{Task, ThrowTask};
 use safethrow::sim::log;
 use safethrow::task::objects::ObjectKind;
 use safethrow::task::outcome::ThrowOutcome;
@@ -97,7 +97,7 @@ impl Env {
         Ok(Self { task, row: Vec::new(), grid, seed: None })
     }
 
-    /// Length of the flat observation row (for PFR: the grid row-major, then 7 values).
+    /// Length of the flat observation row (for PFR: the grid row-major, then `extra` values).
     #[getter]
     fn obs_dim(&self) -> usize {
         self.task.input().dim()
@@ -109,9 +109,11 @@ impl Env {
         self.grid
     }
 
+    /// Values after the PFR grid (`pfr.state`: 13 for the paper's state, 7 for the kernel block
+    /// and object position); 0 for EPR.
     #[getter]
     fn extra(&self) -> usize {
-        PFR_EXTRA
+        self.grid.map_or(0, |m| self.task.input().dim() - m * m)
     }
 
     /// The current episode's obstacle count.

@@ -58,7 +58,7 @@ def test_spaces_and_one_step():
         env.step(np.zeros(4, np.float32))
     pfr = gym.make("safethrow/Throw-v0", repr="pfr", grid=20, obstacles=5)
     obs, _ = pfr.reset(seed=1)
-    assert obs["grid"].shape == (1, 20, 20) and obs["proprio"].shape == (7,)
+    assert obs["grid"].shape == (1, 20, 20) and obs["proprio"].shape == (13,)
     assert pfr.observation_space.contains(obs)
 
 
@@ -97,7 +97,7 @@ def test_python_and_cli_agree_exactly(cli):
             np.testing.assert_array_equal(obs, np.float32(out["obs_epr"]), err_msg=where)
         else:
             np.testing.assert_array_equal(obs["grid"][0], np.float32(out["pfr"]), err_msg=where)
-            np.testing.assert_array_equal(obs["proprio"], np.float32(out["obs_epr"][:7]), err_msg=where)
+            np.testing.assert_array_equal(obs["proprio"], np.float32(out["obs_epr"][:13]), err_msg=where)
         assert reward == out["reward"], where
         for k in ("success", "landed", "collision", "valid", "end", "d_g", "landing_t"):
             assert info[k] == out[k], (k, where)

@@ -4,6 +4,7 @@ use super::{print_json, say};
 use crate::config::Config;
 use crate::experiments::handover::{Decision, decide, judged};
 use crate::experiments::parallel::default_workers;
+use crate::pipeline::best_policy::{BestRecord, PolicyChoice, chosen_files, read_record};
 use crate::pipeline::run_dir::{Conditions, GridCell, evaluate_grid, read_run_config, write_grid_csv, write_throws_csv};
 use crate::pipeline::settings::Obstacles;
 use crate::task::objects::{ObjectKind, parse_list};
@@ -48,6 +49,9 @@ pub struct Args {
     /// below this (`safethrow handover` picks it on validation scenes).
     #[arg(long)]
     handover_threshold: Option<f32>,
+    /// Which policy: the best on the validation scenes during training, or the final one.
+    #[arg(long, value_enum, default_value_t = PolicyChoice::Best)]
+    policy: PolicyChoice,
     #[arg(long)]
     json: bool,
 }
@@ -56,6 +60,10 @@ pub struct Args {
 struct Report {
     run: PathBuf,
     seed: u64,
+    /// The policy evaluated (best validated, or final) and, for the best, its step.
+    policy: PolicyChoice,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    best: Option<BestRecord>,
     cells: Vec<GridCell>,
     #[serde(skip_serializing_if = "Option::is_none")]
     handover: Option<Vec<Decision>>,
@@ -88,7 +96,9 @@ pub fn run(_cfg: Config, args: Args) -> Result<()> {
     if args.handover_threshold.is_some_and(|v| !v.is_finite()) {
         bail!("--handover-threshold must be a finite value");
     }
-    let cells = evaluate_grid(&args.run, &grid, args.episodes, seed, workers, args.demo, &conditions, args.handover_threshold.is_some())?;
+    let (_, _, policy) = chosen_files(&args.run, args.policy);
+    let best = if policy == PolicyChoice::Best { read_record(&args.run)? } else { None };
+    let cells = evaluate_grid(&args.run, &grid, args.episodes, seed, workers, args.demo, &conditions, args.handover_threshold.is_some(), args.policy)?;
     let handover = args.handover_threshold.map(|v| cells.iter().map(|c| Ok(decide(&judged(&c.throws)?, v))).collect::<Result<Vec<_>>>()).transpose()?;
     let default_csv = if args.demo { "eval_grid_demo.csv" } else { "eval_grid.csv" };
     let csv_path = args.csv.clone().unwrap_or_else(|| args.run.join(default_csv));
@@ -97,9 +107,14 @@ pub fn run(_cfg: Config, args: Args) -> Result<()> {
         write_throws_csv(path, &cells)?;
     }
     if args.json {
-        return print_json(&Report { run: args.run.clone(), seed, cells, handover });
+        return print_json(&Report { run: args.run.clone(), seed, policy, best, cells, handover });
     }
-    let who = if args.demo { "the demonstration kernel (a = 0)".to_string() } else { args.run.display().to_string() };
+    let who = match (args.demo, best) {
+        (true, _) => "the demonstration kernel (a = 0)".to_string(),
+        (false, Some(b)) => format!("{} (best validated policy: step {}, validation success {:.3})", args.run.display(), b.step, b.success_rate),
+        (false, None) if args.policy == PolicyChoice::Best => format!("{} (final policy: the run kept no best one)", args.run.display()),
+        (false, None) => format!("{} (final policy)", args.run.display()),
+    };
     say!("{who} on {} held-out scenes per cell from seed {seed}:", args.episodes)?;
     say!("{:<9} {:>4} {:>8} {:>15} {:>9} {:>8}", "object", "obst", "success", "95% CI", "collision", "reward")?;
     for (i, c) in cells.iter().enumerate() {

@@ -199,6 +199,7 @@ pub fn run(_cfg: Config, what: What) -> Result<()> {
                     CellStatus::Training { step } => format!("training at step {step} of {}", c.cell.steps),
                     CellStatus::Done => "done".to_string(),
                     CellStatus::Stale { .. } => "STALE (its folder was made with other settings; refused)".to_string(),
+                    CellStatus::BestNotKept => "STALE (kept only its final policy, and validation peaked earlier; refused)".to_string(),
                 };
                 let rate = c.rate.map_or(String::new(), |r| format!(" ({:.1} steps/s, {})", r.steps_per_s, r.source));
                 say!("  {:<34} {:>7} steps, {:>2} eval cells  {:<40} ~{:.0} min{rate}", c.cell.id, c.cell.steps, c.cell.evaluation.len(), status, c.estimated_s / 60.0)?;

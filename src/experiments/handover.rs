@@ -6,6 +6,7 @@
 use super::oracle::{OracleSettings, solve};
 use super::parallel::map_with_envs;
 use crate::pipeline::evaluate::Episode;
+use crate::pipeline::best_policy::PolicyChoice;
 use crate::pipeline::run_dir::{Conditions, evaluate_grid, read_run_config};
 use crate::task::objects::ObjectKind;
 use anyhow::{Context, Result, bail};
@@ -173,7 +174,7 @@ pub fn run_handover(plan: &HandoverPlan) -> Result<Vec<HandoverCell>> {
     for &(object, k) in &plan.cells {
         let cell = [(object, k)];
         let eval = |episodes, seed| -> Result<Vec<Judged>> {
-            let grid = evaluate_grid(plan.run, &cell, episodes, seed, plan.workers, false, &Conditions::default(), true)?;
+            let grid = evaluate_grid(plan.run, &cell, episodes, seed, plan.workers, false, &Conditions::default(), true, PolicyChoice::Best)?;
             judged(&grid[0].throws)
         };
         let val = eval(plan.validation_episodes, plan.validation_seed)?;

@@ -62,6 +62,10 @@ pub struct ReprAxes {
     /// Other budgets for some grids (the grid ablation: grid 30 gets what a ~1.5 h cell allows).
     #[serde(default)]
     pub steps_by_grid: BTreeMap<usize, u64>,
+    /// Validation every this many steps, if not the base config's `train.eval_every`: how
+    /// finely the best validated policy is picked.
+    #[serde(default)]
+    pub eval_every: Option<u64>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -88,6 +92,8 @@ pub struct Cell {
     pub steps: u64,
     /// The (object, obstacle count) pairs this cell is evaluated on, on test scenes.
     pub evaluation: Vec<(ObjectKind, usize)>,
+    /// The axis's validation interval, where it sets one.
+    pub eval_every: Option<u64>,
 }
 
 impl SweepSpec {
@@ -148,7 +154,8 @@ impl SweepSpec {
                             for &seed in seeds {
                                 let evaluation = self.evaluation_of(repr, train_obstacles);
                                 let steps = grid.and_then(|g| a.steps_by_grid.get(&g)).copied().unwrap_or(a.steps);
-                                out.push(Cell { id: cell_id(algo, repr, grid, train_obstacles, object, seed), algo, repr, grid, train_obstacles, object, seed, steps, evaluation });
+                                let id = cell_id(algo, repr, grid, train_obstacles, object, seed);
+                                out.push(Cell { id, algo, repr, grid, train_obstacles, object, seed, steps, evaluation, eval_every: a.eval_every });
                             }
                         }
                     }
@@ -179,6 +186,9 @@ impl SweepSpec {
         cfg.train.seed = cell.seed;
         cfg.train.steps = cell.steps;
         cfg.train.eval_seed = self.validation_seed;
+        if let Some(every) = cell.eval_every {
+            cfg.train.eval_every = every;
+        }
         cfg.validate()?;
         Ok(cfg)
     }
@@ -192,7 +202,14 @@ impl SweepSpec {
         // --learner-threads` may change it without making finished cells stale.
         ThreadPlan::default().apply(&mut cfg);
         let files = task_files_digest(&cfg)?;
-        let key = serde_json::json!({ "config": cfg, "task_files": files, "evaluation": cell.evaluation, "episodes": self.evaluation.episodes, "test_seed": self.test_seed });
+        let mut config = serde_json::to_value(&cfg)?;
+        if cell.repr == Repr::Epr {
+            // EPR never reads `pfr.state`, and its cells were hashed before the key existed.
+            if let Some(pfr) = config.get_mut("pfr").and_then(|p| p.as_object_mut()) {
+                pfr.remove("state");
+            }
+        }
+        let key = serde_json::json!({ "config": config, "task_files": files, "evaluation": cell.evaluation, "episodes": self.evaluation.episodes, "test_seed": self.test_seed });
         Ok(format!("{:016x}", fnv1a(serde_json::to_string(&key)?.as_bytes())))
     }
 }
@@ -255,6 +272,10 @@ pub enum CellStatus {
     Done,
     /// Its folder was made with other settings (hash recorded, hash now).
     Stale { recorded: String, now: String },
+    /// Done before runs kept their best validated policy, and its validation success peaked
+    /// before its last evaluation: what it reports is not the best policy's, so it is refused
+    /// like a stale cell.
+    BestNotKept,
 }
 
 /// The record a cell folder keeps of how it was started.
@@ -278,6 +299,10 @@ pub fn cell_status(spec: &SweepSpec, cell: &Cell, dir: &Path) -> Result<CellStat
         return Ok(CellStatus::Stale { recorded: r.hash, now });
     }
     if dir.join(EVALUATION_FILE).exists() {
+        use crate::pipeline::best_policy::{BEST_POLICY, final_is_best};
+        if !dir.join(BEST_POLICY).exists() && !final_is_best(dir)? {
+            return Ok(CellStatus::BestNotKept);
+        }
         return Ok(CellStatus::Done);
     }
     if dir.join(crate::pipeline::trainer::CHECKPOINT).exists() {
@@ -389,6 +414,7 @@ pub fn run_cells(
     interrupt: &std::sync::atomic::AtomicBool,
     mut on_finished: impl FnMut(Finished) -> Result<()>,
 ) -> Result<bool> {
+    use crate::pipeline::best_policy::PolicyChoice;
     use crate::pipeline::run_dir::{Conditions, evaluate_grid, prepare_out, read_run_config, train_in, write_grid_csv};
     use crate::pipeline::trainer::Trainer;
     use std::sync::atomic::Ordering;
@@ -402,6 +428,9 @@ pub fn run_cells(
             CellStatus::Done => continue,
             CellStatus::Stale { recorded, now } => {
                 bail!("cell {} in {} was made with other settings (hash {recorded}, the sweep now gives {now}): move it away or restore the sweep", cell.id, dir.display())
+            }
+            CellStatus::BestNotKept => {
+                bail!("cell {} in {} kept only its final policy, but its validation success peaked before its last evaluation: move it away to train it again", cell.id, dir.display())
             }
             CellStatus::Training { .. } => {
                 let mut cfg = read_run_config(&dir)?;
@@ -429,7 +458,7 @@ pub fn run_cells(
         if interrupt.load(Ordering::Relaxed) {
             return Ok(false);
         }
-        let evaluation = evaluate_grid(&dir, &cell.evaluation, spec.evaluation.episodes, spec.test_seed, eval_workers, false, &Conditions::default(), false)?;
+        let evaluation = evaluate_grid(&dir, &cell.evaluation, spec.evaluation.episodes, spec.test_seed, eval_workers, false, &Conditions::default(), false, PolicyChoice::Best)?;
         write_grid_csv(&dir.join(EVALUATION_FILE), &evaluation)?;
         on_finished(Finished { cell, continued_from, evaluation: &evaluation, seconds: started.elapsed().as_secs_f64() })?;
     }
@@ -440,6 +469,9 @@ pub fn run_cells(
 #[derive(Debug, Clone, Serialize)]
 pub struct CollectRow {
     pub cell: String,
+    /// The policy evaluated: "best" (validated best, at `policy_step`) or "final".
+    pub policy: &'static str,
+    pub policy_step: u64,
     pub algorithm: &'static str,
     pub representation: &'static str,
     /// Empty for EPR.
@@ -518,11 +550,17 @@ pub fn collect(spec: &SweepSpec, paper: &BTreeMap<(String, usize, String, String
             Obstacles::Fixed(k) => paper.get(&(cell.algo.name().to_string(), k, "milk".to_string(), repr.to_string())).copied(),
             Obstacles::Mixed => None,
         };
+        let (policy, policy_step) = match crate::pipeline::best_policy::read_record(&dir)? {
+            Some(b) => ("best", b.step),
+            None => ("final", validation.last().map_or(cell.steps, |e| e.step)),
+        };
         for g in crate::pipeline::run_dir::read_grid_csv(&dir.join(EVALUATION_FILE))? {
             let object = g.object;
             let failed = |cause: Failure| g.failures.get(cause.name()).copied().unwrap_or(0);
             rows.push(CollectRow {
                 cell: cell.id.clone(),
+                policy,
+                policy_step,
                 algorithm: cell.algo.name(),
                 representation: repr,
                 grid: cell.grid,

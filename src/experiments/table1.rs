@@ -23,6 +23,12 @@ pub struct CollectedRow {
     pub obstacles: usize,
     pub steps: u64,
     pub success_rate: f64,
+    /// The cell and the policy it evaluated ("best" validated or "final"); CSVs collected
+    /// before best policies were kept have neither, and evaluated the final policy.
+    #[serde(default)]
+    pub cell: Option<String>,
+    #[serde(default)]
+    pub policy: Option<String>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -64,6 +70,8 @@ pub struct Table1 {
     /// share, on milk, where known.
     pub kernel: BTreeMap<usize, f64>,
     pub oracle: BTreeMap<usize, f64>,
+    /// Per representation and policy ("best", "final"): how many cells evaluated it.
+    pub policies: BTreeMap<(String, String), usize>,
 }
 
 pub fn read_collected(path: &Path) -> Result<Vec<CollectedRow>> {
@@ -82,7 +90,10 @@ pub fn read_collected(path: &Path) -> Result<Vec<CollectedRow>> {
 pub fn build(rows: &[CollectedRow], paper: &BTreeMap<(String, usize, String, String), f64>) -> Table1 {
     let mut by_key: BTreeMap<(String, usize, String, String), Vec<f64>> = BTreeMap::new();
     let mut steps: BTreeMap<String, Vec<u64>> = BTreeMap::new();
-    for r in rows {
+    let mut cells: BTreeMap<(String, String), std::collections::BTreeSet<String>> = BTreeMap::new();
+    for (i, r) in rows.iter().enumerate() {
+        let policy = r.policy.clone().unwrap_or_else(|| "final".to_string());
+        cells.entry((r.representation.clone(), policy)).or_default().insert(r.cell.clone().unwrap_or_else(|| format!("row {i}")));
         by_key.entry((r.algorithm.clone(), r.obstacles, r.object.clone(), r.representation.clone())).or_default().push(r.success_rate);
         let s = steps.entry(r.representation.clone()).or_default();
         if !s.contains(&r.steps) {
@@ -106,7 +117,8 @@ pub fn build(rows: &[CollectedRow], paper: &BTreeMap<(String, usize, String, Str
             }
         }
     }
-    Table1 { entries, steps, kernel: BTreeMap::new(), oracle: BTreeMap::new() }
+    let policies = cells.into_iter().map(|(k, v)| (k, v.len())).collect();
+    Table1 { entries, steps, kernel: BTreeMap::new(), oracle: BTreeMap::new(), policies }
 }
 
 /// The kernel's milk success per count from `safethrow baseline`'s summary.csv.
@@ -197,6 +209,14 @@ pub fn markdown(t: &Table1) -> String {
     }
     let filled = t.entries.iter().filter(|e| e.ours.is_some()).count();
     let _ = writeln!(s, "\n{filled} of {} entries have results.", t.entries.len());
+    let policies: Vec<String> = t
+        .policies
+        .iter()
+        .map(|((repr, policy), n)| format!("{} {n} cell{} {}", repr.to_uppercase(), if *n == 1 { "" } else { "s" }, if policy == "best" { "the best validated policy" } else { "the final policy" }))
+        .collect();
+    if !policies.is_empty() {
+        let _ = writeln!(s, "Policies evaluated: {}.", policies.join("; "));
+    }
     s
 }
 
@@ -228,7 +248,7 @@ mod tests {
     use super::*;
 
     fn row(algo: &str, repr: &str, object: &str, k: usize, s: f64) -> CollectedRow {
-        CollectedRow { algorithm: algo.into(), representation: repr.into(), object: object.into(), obstacles: k, steps: 30_000, success_rate: s }
+        CollectedRow { algorithm: algo.into(), representation: repr.into(), object: object.into(), obstacles: k, steps: 30_000, success_rate: s, cell: Some(format!("{algo}-{repr}-{k}")), policy: Some("best".into()) }
     }
 
     #[test]
@@ -246,6 +266,7 @@ mod tests {
         assert!(md.contains("| SAC | 3 | 0.93 [0.90–0.96] · 0.93 (+0.00) |"), "{md}");
         assert!(md.contains("0.50 · —"), "ours without a paper number");
         assert!(md.contains("2 of 96 entries have results."));
+        assert!(md.contains("Policies evaluated: EPR 1 cell the best validated policy; PFR 1 cell the best validated policy."), "{md}");
         assert_eq!(t.steps["epr"], vec![30_000]);
     }
 }

@@ -107,8 +107,8 @@ impl Agent {
         } else {
             None
         };
-        Ok(Self {
-            actor_opt: Adam::new(&actor_p, lr),
+        let agent = Self {
+            actor_opt: Adam::new(&actor_p, hp.actor_learning_rate()),
             actor_target: (hp.algo != Algo::Sac).then(|| actor_p.snapshot()).transpose()?,
             critic_opt: Adam::new(&critic_p, lr),
             critic_target: critic_p.snapshot()?,
@@ -123,7 +123,33 @@ impl Agent {
             updates: 0,
             hp,
             spec,
-        })
+        };
+        agent.share_critic_encoder()?;
+        Ok(agent)
+    }
+
+    /// With `actor_reads_critic_encoder`, copies the critic's encoder weights into the actor's
+    /// (which its loss never reads), so that the actor acts alone as it was trained; a no-op
+    /// otherwise and for EPR. Called after every critic step.
+    pub fn share_critic_encoder(&self) -> Result<()> {
+        if !self.hp.actor_reads_critic_encoder {
+            return Ok(());
+        }
+        for (a, c) in self.actor.encoder_params().into_iter().zip(self.critic.encoder_params()) {
+            self.actor_p.vars[a].set(self.critic_p.vars[c].as_tensor()).with_context(|| format!("copying {} into {}", self.critic_p.names[c], self.actor_p.names[a]))?;
+        }
+        Ok(())
+    }
+
+    /// The actor's head outputs on a batch for its loss: from its own encoder, or with
+    /// `actor_reads_critic_encoder` from the critic's features of the batch (gradient stopped).
+    pub fn actor_head(&self, obs: &Tensor, critic_features: &Tensor) -> Result<(Tensor, Option<Tensor>)> {
+        let live = self.actor_p.live();
+        if self.hp.actor_reads_critic_encoder && !self.actor.encoder_params().is_empty() {
+            self.actor.head_from_features(&live, &critic_features.detach())
+        } else {
+            self.actor.head(&live, obs)
+        }
     }
 
     /// One gradient step of the configured algorithm on a minibatch.

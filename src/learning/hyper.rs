@@ -64,6 +64,27 @@ pub struct LearnerConfig {
     /// sweep cell hashes) from before the option stay valid.
     #[serde(skip_serializing_if = "Precision::is_f32")]
     pub precision: Precision,
+    /// Extension against saturating deterministic actors (TD3, DDPG; SAC, whose entropy term
+    /// holds its mean back, has none, and its resolved config says 0): λ of a
+    /// penalty λ · mean over the batch of Σ_j u_j² on the actor head's pre-tanh output u, added
+    /// to the actor loss, as rlkit's DDPG `policy_pre_activation_weight`. 0 is the paper's loss.
+    /// (The three extension keys are left out of a written config while off, so runs and sweep
+    /// cells made before they existed keep their configs and hashes.)
+    #[serde(skip_serializing_if = "is_zero")]
+    pub actor_preact_penalty: f64,
+    /// Extension: the actor reads the critic's encoder features with the gradient stopped, so
+    /// the critic's loss alone trains the CNN (the practice of pixel-based DrQ-v2 and SAC-AE);
+    /// the actor's own encoder weights are a copy of the critic's, refreshed after every critic
+    /// step, so a policy file acts alone. PFR only (EPR has no encoder).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub actor_reads_critic_encoder: bool,
+    /// Extension: the actor's Adam learning rate, when not `learning_rate`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub actor_learning_rate: Option<f64>,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 impl Default for LearnerConfig {
@@ -88,6 +109,9 @@ impl Default for LearnerConfig {
             skip_terminal_targets: true,
             reuse_critic_features: true,
             precision: Precision::F32,
+            actor_preact_penalty: 0.0,
+            actor_reads_critic_encoder: false,
+            actor_learning_rate: None,
         }
     }
 }
@@ -108,6 +132,9 @@ impl LearnerConfig {
     pub fn n_critics(&self) -> usize {
         self.n_critics.unwrap_or(if self.algo == Algo::Ddpg { 1 } else { 2 })
     }
+    pub fn actor_learning_rate(&self) -> f64 {
+        self.actor_learning_rate.unwrap_or(self.learning_rate)
+    }
     pub fn target_entropy(&self, act_dim: usize) -> f64 {
         self.target_entropy.unwrap_or(-(act_dim as f64))
     }
@@ -121,6 +148,7 @@ impl LearnerConfig {
             target_noise_clip: Some(self.target_noise_clip()),
             n_critics: Some(self.n_critics()),
             target_entropy: (self.algo == Algo::Sac).then(|| self.target_entropy(act_dim)),
+            actor_preact_penalty: if self.algo == Algo::Sac { 0.0 } else { self.actor_preact_penalty },
             ..self.clone()
         }
     }
@@ -139,6 +167,8 @@ impl LearnerConfig {
         ensure!(self.target_policy_noise() >= 0.0 && self.target_noise_clip() >= 0.0, "target noise must be non-negative");
         ensure!(self.exploration_noise >= 0.0, "learner.exploration_noise must be non-negative");
         ensure!(self.init_ent_coef > 0.0, "learner.init_ent_coef must be positive");
+        ensure!(self.actor_preact_penalty >= 0.0 && self.actor_preact_penalty.is_finite(), "learner.actor_preact_penalty must be a finite non-negative number");
+        ensure!(self.actor_learning_rate.is_none_or(|lr| lr > 0.0 && lr.is_finite()), "learner.actor_learning_rate must be positive");
         Ok(())
     }
 }

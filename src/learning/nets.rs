@@ -135,6 +135,14 @@ impl Encoder {
         })
     }
 
+    /// Where its weights sit in the network's parameter list: conv1, conv2, dense (w, b each).
+    pub fn param_indices(&self) -> Vec<usize> {
+        match self {
+            Encoder::Flat { .. } => Vec::new(),
+            Encoder::Cnn { conv1, conv2, dense, .. } => [conv1, conv2, dense].iter().flat_map(|l| [l.w, l.b]).collect(),
+        }
+    }
+
     pub fn out_dim(&self) -> usize {
         match self {
             Encoder::Flat { dim } => *dim,
@@ -186,12 +194,37 @@ impl ActorNet {
 
     /// SAC: (mean, log_std) before squashing; TD3/DDPG: (tanh(out), None).
     pub fn forward(&self, p: &[Tensor], obs: &Tensor) -> Result<(Tensor, Option<Tensor>)> {
-        let latent = self.trunk.forward(p, &self.encoder.forward(p, obs)?)?;
+        self.squash(self.head(p, obs)?)
+    }
+
+    /// The head's outputs before any squashing: (mean or pre-tanh output u, log_std for SAC).
+    pub fn head(&self, p: &[Tensor], obs: &Tensor) -> Result<(Tensor, Option<Tensor>)> {
+        self.head_from_features(p, &self.encoder.forward(p, obs)?)
+    }
+
+    /// `head` on encoder features computed elsewhere (the critic's, with
+    /// `learner.actor_reads_critic_encoder`).
+    pub fn head_from_features(&self, p: &[Tensor], features: &Tensor) -> Result<(Tensor, Option<Tensor>)> {
+        let latent = self.trunk.forward(p, features)?;
         let mu = self.mu.forward(p, &latent)?;
         match &self.log_std {
             Some(ls) => Ok((mu, Some(ls.forward(p, &latent)?.clamp(LOG_STD_MIN, LOG_STD_MAX)?))),
+            None => Ok((mu, None)),
+        }
+    }
+
+    /// `forward`'s output from `head`'s: TD3/DDPG's action is tanh(u); SAC's pair passes as is.
+    pub fn squash(&self, (mu, log_std): (Tensor, Option<Tensor>)) -> Result<(Tensor, Option<Tensor>)> {
+        match log_std {
+            Some(ls) => Ok((mu, Some(ls))),
             None => Ok((mu.tanh()?, None)),
         }
+    }
+
+    /// Indices of the encoder's parameters in this network's list (none for EPR), in the
+    /// order `CriticNet::encoder_params` gives the critic's.
+    pub fn encoder_params(&self) -> Vec<usize> {
+        self.encoder.param_indices()
     }
 
     pub fn is_gaussian(&self) -> bool {
@@ -232,6 +265,11 @@ impl CriticNet {
 
     pub fn features(&self, p: &[Tensor], obs: &Tensor) -> Result<Tensor> {
         self.encoder.forward(p, obs)
+    }
+
+    /// Indices of the encoder's parameters (see `ActorNet::encoder_params`).
+    pub fn encoder_params(&self) -> Vec<usize> {
+        self.encoder.param_indices()
     }
 
     /// Q-values [B, heads] from precomputed features.

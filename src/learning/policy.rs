@@ -42,6 +42,14 @@ impl Policy {
         };
         Ok(action.flatten_all()?.to_vec1::<f32>()?)
     }
+
+    /// The deterministic actions (as `act` gives them) and the pre-tanh values u they are
+    /// tanh(u) of (SAC: the mean), row after row: how far into tanh's flat tails the actor sits.
+    pub fn act_with_pre_tanh(&self, obs: &[f32], rows: usize) -> Result<(Vec<f32>, Vec<f32>)> {
+        let obs = Tensor::from_slice(obs, (rows, obs.len() / rows.max(1)), &Device::Cpu)?;
+        let (u, _) = self.actor.head(&self.params, &obs)?;
+        Ok((u.tanh()?.flatten_all()?.to_vec1::<f32>()?, u.flatten_all()?.to_vec1::<f32>()?))
+    }
 }
 
 /// A warm-up action, as SB3 draws it during `learning_starts`: uniform over the whole box

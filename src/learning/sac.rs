@@ -16,7 +16,11 @@ const TANH_EPS: f64 = 1e-6;
 /// log π(a) = Σ log N(u; μ, σ) − Σ log(1 − tanh(u)² + ε); (u − μ)/σ is ε itself, so the Gaussian
 /// term is −ε²/2 − log σ − log √(2π) per dimension.
 pub fn squashed_sample(actor: &ActorNet, p: &[Tensor], obs: &Tensor, eps: &Tensor) -> Result<(Tensor, Tensor)> {
-    let (mu, log_std) = actor.forward(p, obs)?;
+    squashed_from_head(actor.forward(p, obs)?, eps)
+}
+
+/// `squashed_sample` from the head's (μ, log σ).
+fn squashed_from_head((mu, log_std): (Tensor, Option<Tensor>), eps: &Tensor) -> Result<(Tensor, Tensor)> {
     let log_std = log_std.context("SAC needs a Gaussian actor")?;
     let u = (mu + (log_std.exp()? * eps)?)?;
     let a = u.tanh()?;
@@ -33,9 +37,12 @@ pub fn log_prob(a: &Tensor, log_std: &Tensor, eps: &Tensor) -> Result<Tensor> {
 
 pub fn update(agent: &mut Agent, batch: &Batch) -> Result<UpdateStats> {
     let rows = batch.obs.dim(0)?;
-    let actor_live = agent.actor_p.live();
     let eps = agent.noise(rows, 1.0)?;
-    let (act_pi, logp_pi) = squashed_sample(&agent.actor, &actor_live, &batch.obs, &eps)?;
+    // The critic's features of the batch (before its step) serve its loss, and with
+    // `actor_reads_critic_encoder` the actor's sample too.
+    let critic_live = agent.critic_p.live();
+    let features = agent.critic.features(&critic_live, &batch.obs)?;
+    let (act_pi, logp_pi) = squashed_from_head(agent.actor_head(&batch.obs, &features)?, &eps)?;
 
     // Entropy coefficient: loss −log α · (log π + target), α itself taken before this step.
     let entropy = agent.entropy.as_mut().context("SAC without an entropy coefficient")?;
@@ -54,13 +61,12 @@ pub fn update(agent: &mut Agent, batch: &Batch) -> Result<UpdateStats> {
     };
 
     // Critics: ½ Σ_heads MSE(Q_i, y).
-    let critic_live = agent.critic_p.live();
-    let features = agent.critic.features(&critic_live, &batch.obs)?;
     let q = agent.critic.q_from_features(&critic_live, &features, &batch.act)?;
     let critic_loss = (q.broadcast_sub(&target)?.sqr()?.sum_keepdim(1)?.mean_all()? * 0.5)?;
     // The target is averaged in the step's own pass: the critic's θ is final once stepped.
     let average = Polyak { targets: &agent.critic_target, tau: agent.hp.tau };
     agent.critic_opt.minimize_averaging(&agent.critic_p, &critic_loss, Some(average))?;
+    agent.share_critic_encoder()?;
 
     // Actor: mean(α log π − min_i Q_i(s, a_π)) through the updated, gradient-free critic.
     let (critic_view, features) = agent.critic_view_for_actor(&features, &batch.obs)?;

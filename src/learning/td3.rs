@@ -1,6 +1,8 @@
 //! TD3 losses (and DDPG's, which are TD3's with one critic, policy delay 1 and no target
 //! smoothing): clipped double-Q targets from the target actor with smoothing noise, the critics
-//! every update, the actor (−Q1) and both Polyak updates every `policy_delay` updates.
+//! every update, the actor (−Q1) and both Polyak updates every `policy_delay` updates. Two
+//! extensions against a saturated actor, both off by default: a penalty on the pre-tanh output
+//! (`actor_preact_penalty`) and the actor reading the critic's encoder (`actor_reads_critic_encoder`).
 use super::agent::{Agent, UpdateStats};
 use super::buffer::Batch;
 use super::nets::min_heads;
@@ -35,12 +37,18 @@ pub fn update(agent: &mut Agent, batch: &Batch) -> Result<UpdateStats> {
     let q = agent.critic.q_from_features(&critic_live, &features, &batch.act)?;
     let critic_loss = q.broadcast_sub(&target)?.sqr()?.sum_keepdim(1)?.mean_all()?;
     agent.critic_opt.minimize_averaging(&agent.critic_p, &critic_loss, delayed.then_some(Polyak { targets: &agent.critic_target, tau }))?;
+    agent.share_critic_encoder()?;
 
     let mut actor_loss = None;
     if delayed {
-        let (a_pi, _) = agent.actor.forward(&agent.actor_p.live(), &batch.obs)?;
         let (critic_view, features) = agent.critic_view_for_actor(&features, &batch.obs)?;
-        let loss = (agent.critic.q1_from_features(&critic_view, &features, &a_pi)?.mean_all()? * -1.0)?;
+        let (u, _) = agent.actor_head(&batch.obs, &features)?;
+        let (a_pi, _) = agent.actor.squash((u.clone(), None))?;
+        let mut loss = (agent.critic.q1_from_features(&critic_view, &features, &a_pi)?.mean_all()? * -1.0)?;
+        let lambda = agent.hp.actor_preact_penalty;
+        if lambda > 0.0 {
+            loss = (loss + (u.sqr()?.sum_keepdim(1)?.mean_all()? * lambda)?)?;
+        }
         let actor_target = agent.actor_target.as_deref().map(|targets| Polyak { targets, tau });
         agent.actor_opt.minimize_averaging(&agent.actor_p, &loss, actor_target)?;
         actor_loss = Some(loss.to_scalar::<f32>()? as f64);

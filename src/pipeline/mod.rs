@@ -2,6 +2,7 @@
 //! evaluation, and what a run writes (logs, checkpoints, the policy).
 pub mod atomic_file;
 pub mod batch;
+pub mod best_policy;
 pub mod evaluate;
 pub mod policy_file;
 pub mod progress_bar;

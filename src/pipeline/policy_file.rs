@@ -37,16 +37,17 @@ pub fn tensor_json<T: for<'de> serde::Deserialize<'de>>(t: &Tensor) -> Result<T>
 }
 
 pub fn save_policy(agent: &Agent, path: &Path) -> Result<()> {
-    let mut map = HashMap::new();
-    agent.actor_p.insert_into(&mut map);
-    map.insert(SPEC_KEY.into(), json_tensor(&agent.spec)?);
-    save_atomic(&map, path)
+    save_net(&agent.actor_p.names, &agent.actor_p.live(), &agent.spec, path)
 }
 
 pub fn save_critic(agent: &Agent, path: &Path) -> Result<()> {
-    let mut map = HashMap::new();
-    agent.critic_p.insert_into(&mut map);
-    map.insert(SPEC_KEY.into(), json_tensor(&agent.spec)?);
+    save_net(&agent.critic_p.names, &agent.critic_p.live(), &agent.spec, path)
+}
+
+/// A network's named tensors with the spec they belong to (a policy or critic file).
+pub fn save_net(names: &[String], tensors: &[Tensor], spec: &NetSpec, path: &Path) -> Result<()> {
+    let mut map: HashMap<String, Tensor> = names.iter().cloned().zip(tensors.iter().cloned()).collect();
+    map.insert(SPEC_KEY.into(), json_tensor(spec)?);
     save_atomic(&map, path)
 }
 

@@ -2,13 +2,14 @@
 //! the checkpoint and the policy; training a fresh run or continuing one from its checkpoint; and
 //! the evaluation grid (objects × obstacle counts) of its policy.
 use super::atomic_file::replace_atomically;
+use super::best_policy::{BEST_CRITIC, BEST_POLICY, BEST_RECORD, PolicyChoice, chosen_files};
 use super::evaluate::{Episode, evaluate_episodes, evaluate_policy_episodes, summarize};
 use super::policy_file::{load_critic, load_policy};
 use super::run_log::{EVAL, PROGRESS};
 use super::settings::{Obstacles, Repr};
 use super::task::{Task, ThrowTask, input_spec};
 use super::trainer::{CHECKPOINT, CRITIC, POLICY, Trainer};
-use crate::config::{Config, PerturbConfig};
+use crate::config::{Config, PerturbConfig, PfrState};
 use crate::learning::agent::NetSpec;
 use crate::task::objects::ObjectKind;
 use anyhow::{Context, Result, bail};
@@ -23,17 +24,25 @@ pub fn write_run_config(dir: &Path, cfg: &Config) -> Result<()> {
     replace_atomically(&dir.join(RUN_CONFIG), |tmp| Ok(std::fs::write(tmp, &text)?))
 }
 
+/// A run's resolved config. One written before `pfr.state` existed has no such key: that run
+/// read the kernel block and object position beside its grid, and is read back that way.
 pub fn read_run_config(dir: &Path) -> Result<Config> {
     let path = dir.join(RUN_CONFIG);
     if !path.exists() {
         bail!("{} holds no run ({} is missing)", dir.display(), RUN_CONFIG);
     }
-    Config::from_file(&path)
+    let mut cfg = Config::from_file(&path)?;
+    let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+    let raw: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))?;
+    if raw.get("pfr").and_then(|p| p.get("state")).is_none() {
+        cfg.pfr.state = PfrState::KernelObject;
+    }
+    Ok(cfg)
 }
 
 /// A new run's folder: created if absent; one holding another run is refused unless `force`.
 pub fn prepare_out(out: &Path, force: bool) -> Result<()> {
-    let files = [RUN_CONFIG, PROGRESS, EVAL, CHECKPOINT, CRITIC, POLICY];
+    let files = [RUN_CONFIG, PROGRESS, EVAL, CHECKPOINT, CRITIC, POLICY, BEST_POLICY, BEST_CRITIC, BEST_RECORD];
     let taken = files.iter().any(|f| out.join(f).exists());
     if taken && !force {
         bail!("{} already holds a run: pass --resume {} to continue it or --force to replace it", out.display(), out.display());
@@ -150,7 +159,8 @@ impl Conditions {
 pub const OBSTACLE_SCALES: std::ops::RangeInclusive<f64> = 0.25..=2.0;
 
 /// The run's policy (or, with `demo`, the demonstration kernel a = 0) on `episodes` scenes from
-/// `seed` per (object, obstacle count). An EPR policy reads only the count it was trained on.
+/// `seed` per (object, obstacle count), the best validated policy or the final one as `choice`
+/// says (`best_policy::chosen_files`). An EPR policy reads only the count it was trained on.
 /// `conditions` replace the run's own where they say so (`eval --perturb`, `--obstacle-scale`); with
 /// `with_critic` each throw carries the run's critic's value of the chosen action.
 #[allow(clippy::too_many_arguments)]
@@ -163,7 +173,9 @@ pub fn evaluate_grid(
     demo: bool,
     conditions: &Conditions,
     with_critic: bool,
+    choice: PolicyChoice,
 ) -> Result<Vec<GridCell>> {
+    let (policy_file, critic_file, _) = chosen_files(dir, choice);
     let mut cfg = read_run_config(dir)?;
     conditions.apply(&mut cfg)?;
     let tc = &cfg.train;
@@ -185,8 +197,8 @@ pub fn evaluate_grid(
         let throws = if demo {
             evaluate_episodes(&|_: &[f32]| Ok(vec![0.0f32; 4]), make, episodes, seed, workers)?
         } else {
-            let critic = with_critic.then(|| load_critic(&dir.join(CRITIC), &dir.join(CHECKPOINT), &expected)).transpose()?;
-            evaluate_policy_episodes(&load_policy(&dir.join(POLICY), &expected)?, critic.as_ref(), make, episodes, seed, workers)?
+            let critic = with_critic.then(|| load_critic(&critic_file, &dir.join(CHECKPOINT), &expected)).transpose()?;
+            evaluate_policy_episodes(&load_policy(&policy_file, &expected)?, critic.as_ref(), make, episodes, seed, workers)?
         };
         let e = summarize(&throws);
         out.push(GridCell {

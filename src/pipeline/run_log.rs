@@ -39,6 +39,16 @@ pub struct EvalRow {
     pub ci95_hi: f64,
     pub collision_rate: f64,
     pub mean_reward: f64,
+    /// Share of throws with an action component at |a| ≥ 0.999, and the mean |pre-tanh| (rows
+    /// written before these columns existed read as NaN).
+    #[serde(default = "nan")]
+    pub at_edge: f64,
+    #[serde(default = "nan")]
+    pub mean_abs_pre_tanh: f64,
+}
+
+fn nan() -> f64 {
+    f64::NAN
 }
 
 impl EvalRow {
@@ -52,6 +62,8 @@ impl EvalRow {
             ci95_hi: e.ci95[1],
             collision_rate: e.collision_rate,
             mean_reward: e.mean_reward,
+            at_edge: e.at_edge,
+            mean_abs_pre_tanh: e.mean_abs_pre_tanh,
         }
     }
 }
@@ -95,7 +107,7 @@ impl RunLog {
     pub fn eval(&mut self, r: &EvalRow) -> Result<()> {
         self.eval.serialize(r)?;
         self.eval.flush()?;
-        self.tb.scalars(r.step, &[("eval/success_rate", r.success_rate), ("eval/collision_rate", r.collision_rate), ("eval/mean_reward", r.mean_reward)])?;
+        self.tb.scalars(r.step, &[("eval/success_rate", r.success_rate), ("eval/collision_rate", r.collision_rate), ("eval/mean_reward", r.mean_reward), ("eval/at_edge", r.at_edge), ("eval/mean_abs_pre_tanh", r.mean_abs_pre_tanh)])?;
         self.tb.flush()
     }
 }
@@ -143,7 +155,7 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let log = RunLog::open(&dir, 0).unwrap();
         let eval = std::fs::read_to_string(dir.join(EVAL)).unwrap();
-        assert_eq!(eval, "step,wall_s,episodes,success_rate,ci95_lo,ci95_hi,collision_rate,mean_reward\n");
+        assert_eq!(eval, "step,wall_s,episodes,success_rate,ci95_lo,ci95_hi,collision_rate,mean_reward,at_edge,mean_abs_pre_tanh\n");
         let progress = std::fs::read_to_string(dir.join(PROGRESS)).unwrap();
         assert!(progress.starts_with("step,wall_s,episodes,invalid,updates,"), "{progress}");
         assert!(read_csv::<EvalRow>(&dir.join(EVAL)).unwrap().is_empty());

@@ -53,16 +53,13 @@ impl<T: Task + ?Sized> Task for Box<T> {
     }
 }
 
-/// Values beside the PFR grid: the kernel block (j_i, j_f, t_r, θ) and the object's position,
-/// the first values of the EPR row (the paper's "proprioceptive features").
-pub const PFR_EXTRA: usize = 7;
-
 /// The observation layout of a representation.
 pub fn input_spec(cfg: &Config, repr: Repr, obstacles: Obstacles) -> Result<InputSpec> {
     Ok(match (repr, obstacles) {
         (Repr::Epr, Obstacles::Fixed(k)) => InputSpec::Flat { dim: observation::epr_len(k, cfg.scene.random_obstacle_sizes.is_some()) },
         (Repr::Epr, Obstacles::Mixed) => bail!("EPR needs a fixed obstacle count"),
-        (Repr::Pfr, _) => InputSpec::Grid { side: cfg.pfr.grid, extra: PFR_EXTRA },
+        // The leading values of the EPR row (`config::PfrState`).
+        (Repr::Pfr, _) => InputSpec::Grid { side: cfg.pfr.grid, extra: cfg.pfr.state.extra() },
     })
 }
 
@@ -134,7 +131,9 @@ impl Task for ThrowTask {
                 for row in self.env.pfr()? {
                     obs.extend(row.iter().map(|&v| v as f32));
                 }
-                obs.extend(epr[..PFR_EXTRA].iter().map(|&v| v as f32));
+                // The rest of the row: the EPR row's leading values (`config::PfrState`).
+                let extra = self.input.dim() - obs.len();
+                obs.extend(epr[..extra].iter().map(|&v| v as f32));
             }
         }
         debug_assert_eq!(obs.len(), self.input.dim());

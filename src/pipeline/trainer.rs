@@ -2,6 +2,7 @@
 //! (`sync`: act, step, update, in order, reproducible from the seed) or by a worker pool
 //! (`workers.rs`). Both modes share the bookkeeping here: what is due after each environment
 //! step (updates at the configured update-to-data ratio, log rows, evaluations, checkpoints).
+use super::best_policy::{BestPolicy, BestRecord};
 use super::evaluate::{EvalSummary, evaluate};
 use super::policy_file::{json_tensor, load_tensors, save_atomic, save_critic, save_policy, tensor_json};
 use super::run_log::{EvalRow, ProgressRow, RunLog};
@@ -80,6 +81,8 @@ pub struct Trainer {
     dir: Option<PathBuf>,
     log: Option<RunLog>,
     pub last_eval: Option<EvalSummary>,
+    /// The best policy on the validation scenes so far (`best_policy`).
+    pub best: BestPolicy,
 }
 
 impl Trainer {
@@ -106,6 +109,7 @@ impl Trainer {
             dir: dir.map(Path::to_path_buf),
             log,
             last_eval: None,
+            best: BestPolicy::default(),
         })
     }
 
@@ -133,6 +137,9 @@ impl Trainer {
         t.last_log = (s.wall_s, s.env_steps, t.agent.updates);
         t.log = Some(RunLog::open(dir, s.env_steps)?);
         t.dir = Some(dir.to_path_buf());
+        // The best as of the checkpoint; files a crashed run wrote after it are replaced.
+        t.best = BestPolicy::from_checkpoint(&t.agent, &map)?;
+        t.best.write(&t.agent, dir)?;
         Ok(t)
     }
 
@@ -284,6 +291,12 @@ impl Trainer {
         if let Some(log) = self.log.as_mut() {
             log.eval(&row)?;
         }
+        let record = BestRecord { step: self.env_steps, success_rate: e.success_rate, episodes: e.episodes };
+        if self.best.offer(&self.agent, record)?
+            && let Some(dir) = &self.dir
+        {
+            self.best.write(&self.agent, dir)?;
+        }
         self.last_eval = Some(e.clone());
         Ok(e)
     }
@@ -304,6 +317,7 @@ impl Trainer {
             recent: self.recent.iter().copied().collect(),
         };
         map.insert("trainer.state".into(), json_tensor(&state)?);
+        self.best.insert_into(&self.agent, &mut map)?;
         save_atomic(&map, &dir.join(CHECKPOINT))?;
         save_critic(&self.agent, &dir.join(CRITIC))?;
         save_policy(&self.agent, &dir.join(POLICY))

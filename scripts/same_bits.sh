@@ -1,0 +1,63 @@
+#!/usr/bin/env bash
+# Do two builds train the same networks? Short `--sync` runs (bit-for-bit reproducible from the
+# seed) of each check below with binary A and binary B, then `cmp` of their policy and critic
+# files. A refactor that claims "same bits" shows it here.
+#
+#   bash scripts/same_bits.sh OLD_BINARY NEW_BINARY [OUT_DIR]
+#
+# PFR checks pin `pfr.state` to the layout of the older build when B knows the key and A does not
+# (a config with the key added for B only), so a build from before the key compares too.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+a=${1:?usage: same_bits.sh OLD_BINARY NEW_BINARY [OUT_DIR]}
+b=${2:?usage: same_bits.sh OLD_BINARY NEW_BINARY [OUT_DIR]}
+out=${3:-$(mktemp -d /tmp/safethrow-same-bits.XXXXXX)}
+mkdir -p "$out"
+
+# name | config | steps | extra flags
+checks=(
+  "sac_pfr|configs/sac_pfr.json|600|"
+  "td3_pfr|configs/sac_pfr.json|500|--algo td3"
+  "sac_epr|configs/sac_epr.json|600|--obstacles 3"
+  "td3_epr|configs/td3_epr.json|600|--obstacles 1"
+  "ddpg_epr|configs/ddpg_epr.json|500|--obstacles 3"
+)
+
+knows_state() { "$1" config | grep -q '"state"'; }
+
+# The config binary $1 reads for check file $2: for a PFR config given to a build that knows
+# `pfr.state` while the other does not, the same file with the older layout pinned.
+config_for() {
+  local bin=$1 cfg=$2 other=$3
+  if grep -q '"pfr"' "$cfg" && knows_state "$bin" && ! knows_state "$other"; then
+    local pinned="$out/$(basename "$cfg" .json).kernel_object.json"
+    python3 - "$cfg" "$pinned" <<'EOF'
+import json, sys
+cfg = json.load(open(sys.argv[1]))
+cfg.setdefault("pfr", {})["state"] = "kernel_object"
+json.dump(cfg, open(sys.argv[2], "w"), indent=2)
+EOF
+    echo "$pinned"
+  else
+    echo "$cfg"
+  fi
+}
+
+status=0
+for check in "${checks[@]}"; do
+  IFS='|' read -r name cfg steps flags <<<"$check"
+  for side in a b; do
+    bin=${!side}
+    other=$([ "$side" = a ] && echo "$b" || echo "$a")
+    # shellcheck disable=SC2086
+    "$bin" --config "$(config_for "$bin" "$cfg" "$other")" train $flags --sync --steps "$steps" --seed 3 \
+      --out "$out/$name.$side" --force >"$out/$name.$side.log" 2>&1 || { echo "$name: binary $side failed, see $out/$name.$side.log"; status=1; continue 2; }
+  done
+  same=yes
+  for f in policy.safetensors critic.safetensors; do
+    cmp -s "$out/$name.a/$f" "$out/$name.b/$f" || same=no
+  done
+  echo "$name ($steps steps, --sync): same bits: $same"
+  [ "$same" = yes ] || status=1
+done
+exit $status
