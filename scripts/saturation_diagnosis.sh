@@ -40,8 +40,9 @@ one() {
 export -f one
 export bin out
 
-for variant in "${variants[@]}"; do
-  for algo in td3 ddpg sac; do
+# The deterministic actors first (the question), SAC (the control, and the slowest) last.
+for algo in td3 ddpg sac; do
+  for variant in "${variants[@]}"; do
     [ "$variant" = d_preact_penalty ] && [ "$algo" = sac ] && continue
     for seed in 0 1; do
       echo "$variant $algo $seed"

@@ -48,6 +48,16 @@ pub enum What {
         #[arg(long)]
         out: PathBuf,
     },
+    /// The saturation diagnosis (diagnosis.md, diagnosis.csv) from short runs laid out as
+    /// RUNS/<variant>/<algo>-s<seed>/ and SB3's checks as SB3/<variant>/<algo>-s<seed>.jsonl.
+    Saturation {
+        #[arg(long, default_value = "results/saturation/runs")]
+        runs: PathBuf,
+        #[arg(long, default_value = "results/saturation/sb3")]
+        sb3: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Success against each error source's level (a CSV of source,level,success,ci95_lo,ci95_hi
     /// with levels as multiples of the cited value; scripts/table2_sim.sh writes one) as a PNG.
     Levels {
@@ -159,6 +169,26 @@ pub fn run(_cfg: Config, what: What) -> Result<()> {
                 a.points.len(),
                 out.display()
             )
+        }
+        What::Saturation { runs, sb3, out } => {
+            use crate::experiments::saturation as sat;
+            let mut points = sat::read_ours(&runs)?;
+            if sb3.is_dir() {
+                points.extend(sat::read_sb3(&sb3)?);
+            }
+            anyhow::ensure!(!points.is_empty(), "no runs with an eval.csv under {}", runs.display());
+            std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+            crate::pipeline::atomic_file::write_csv_rows(&out.join("diagnosis.csv"), &points)?;
+            let provenance = format!(
+                "Made by `safethrow report saturation --runs {} --sb3 {} --out {}` (runs: `bash scripts/saturation_diagnosis.sh`; SB3: `bash scripts/sb3_saturation.sh`) at commit {}.",
+                runs.display(),
+                sb3.display(),
+                out.display(),
+                crate::experiments::sweep::source_commit()
+            );
+            let md = crate::experiments::saturation::markdown(&points, &provenance);
+            crate::pipeline::atomic_file::replace_atomically(&out.join("diagnosis.md"), |tmp| Ok(std::fs::write(tmp, &md)?))?;
+            say!("{} points; diagnosis.md and diagnosis.csv in {}", points.len(), out.display())
         }
         What::Levels { csv, out, title } => {
             let series = crate::report::level_plot::read_levels(&csv)?;

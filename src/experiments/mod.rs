@@ -10,6 +10,7 @@ pub mod grid_ablation;
 pub mod handover;
 pub mod oracle;
 pub mod parallel;
+pub mod saturation;
 pub mod scene_capacity;
 pub mod slurm;
 pub mod stats;

@@ -671,6 +671,26 @@ mod tests {
         assert_ne!(before, after);
     }
 
+    /// What rides beside the PFR grid decides PFR cells only: old PFR cells become stale, EPR
+    /// cells (made before the key existed) keep their hashes.
+    #[test]
+    fn the_pfr_state_changes_pfr_hashes_only() {
+        let dir = std::env::temp_dir().join(format!("safethrow-hash-pfr-state-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let base = dir.join("base.json");
+        std::fs::write(&base, r#"{"pfr": {"state": "kernel_object"}}"#).unwrap();
+        let s = spec(SMALL).unwrap();
+        let old = spec(&SMALL.replace(r#""name": "t","#, &format!(r#""name": "t", "base_config": "{}","#, base.display()))).unwrap();
+        for (now, before) in s.cells().iter().zip(old.cells()) {
+            let (a, b) = (s.cell_hash(now).unwrap(), old.cell_hash(&before).unwrap());
+            match now.repr {
+                Repr::Epr => assert_eq!(a, b, "{}", now.id),
+                Repr::Pfr => assert_ne!(a, b, "{}", now.id),
+            }
+        }
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
     /// Threads decide speed, not results: a base config with another thread plan gives the same
     /// hashes (so `sweep run --learner-threads` leaves finished cells done).
     #[test]

@@ -117,9 +117,13 @@ pub fn read_record(dir: &Path) -> Result<Option<BestRecord>> {
 }
 
 /// For a run that kept no best policy: whether its final policy is the one the rule would have
-/// kept (its last validation is its best, ties going to the later), from its eval.csv.
+/// kept (its last validation is its best, ties going to the later), from its eval.csv (a run
+/// that never validated has only its final policy to offer).
 pub fn final_is_best(dir: &Path) -> Result<bool> {
+    if !dir.join(EVAL).exists() {
+        return Ok(true);
+    }
     let rows: Vec<EvalRow> = read_csv(&dir.join(EVAL))?;
-    let Some(last) = rows.last() else { return Ok(false) };
+    let Some(last) = rows.last() else { return Ok(true) };
     Ok(rows.iter().all(|r| r.success_rate <= last.success_rate))
 }

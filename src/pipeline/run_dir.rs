@@ -318,6 +318,21 @@ pub fn write_grid_csv(path: &Path, cells: &[GridCell]) -> Result<()> {
 mod tests {
     use super::*;
 
+    /// A run folder from before `pfr.state` read the kernel block and object position beside
+    /// its grid, and reads back that way; one that names the key reads what it names.
+    #[test]
+    fn a_run_config_without_the_pfr_state_is_the_old_layout() {
+        let dir = std::env::temp_dir().join(format!("safethrow-run-config-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut text: serde_json::Value = serde_json::to_value(Config::default()).unwrap();
+        text["pfr"].as_object_mut().unwrap().remove("state");
+        std::fs::write(dir.join(RUN_CONFIG), text.to_string()).unwrap();
+        assert_eq!(read_run_config(&dir).unwrap().pfr.state, PfrState::KernelObject);
+        write_run_config(&dir, &Config::default()).unwrap();
+        assert_eq!(read_run_config(&dir).unwrap().pfr.state, PfrState::Paper);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
     fn scaled(k: f64, cfg: &mut Config) -> Result<()> {
         Conditions { perturb: None, scene: SceneChanges { basket_scale: None, obstacle_scale: Some(k) } }.apply(cfg)
     }

@@ -198,3 +198,27 @@ impl Task for QuadraticBandit {
         Ok(StepResult { reward, success: reward > 0.98, collision: false, valid: true, failure: None })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::PfrState;
+
+    /// Beside the grid: the EPR row's first 13 values (the paper's state: kernel block, object,
+    /// basket, d, d_x, d_y) by default, its first 7 with `kernel_object`.
+    #[test]
+    fn the_pfr_row_ends_with_the_configured_state() {
+        for (state, extra) in [(PfrState::Paper, 13), (PfrState::KernelObject, 7)] {
+            let mut cfg = Config::default();
+            cfg.pfr.state = state;
+            let mut task = ThrowTask::new(&cfg, Repr::Pfr, ObjectKind::Milk, Obstacles::Fixed(2)).unwrap();
+            let mut obs = Vec::new();
+            task.reset(17, &mut obs).unwrap();
+            let cells = cfg.pfr.grid * cfg.pfr.grid;
+            assert_eq!(obs.len(), cells + extra);
+            assert_eq!(task.input(), InputSpec::Grid { side: cfg.pfr.grid, extra });
+            let epr: Vec<f32> = task.env().epr().unwrap().iter().map(|&v| v as f32).collect();
+            assert_eq!(&obs[cells..], &epr[..extra], "{state:?}");
+        }
+    }
+}

@@ -178,7 +178,7 @@ mod seed_band_tests {
     use super::*;
 
     fn rows(steps: &[u64], v: f64) -> Vec<EvalRow> {
-        steps.iter().map(|&step| EvalRow { step, wall_s: 0.0, episodes: 10, success_rate: v, ci95_lo: 0.0, ci95_hi: 1.0, collision_rate: 0.0, mean_reward: v }).collect()
+        steps.iter().map(|&step| EvalRow { step, wall_s: 0.0, episodes: 10, success_rate: v, ci95_lo: 0.0, ci95_hi: 1.0, collision_rate: 0.0, mean_reward: v, ..Default::default() }).collect()
     }
 
     #[test]
