@@ -36,7 +36,7 @@ fn the_pre_tanh_penalty_holds_the_deterministic_actor_in() {
     let b = batch(input, 64);
     for algo in [Algo::Td3, Algo::Ddpg] {
         let run = |lambda: f64| {
-            let hp = LearnerConfig { algo, hidden: vec![32, 32], batch_size: Some(64), learning_rate: 3e-3, actor_preact_penalty: lambda, ..Default::default() };
+            let hp = LearnerConfig { algo, hidden: vec![32, 32], batch_size: Some(64), learning_rate: 3e-3, actor_preact_penalty: Some(lambda), ..Default::default() };
             let mut agent = Agent::new(&hp, input, ACT, 4).unwrap();
             for _ in 0..300 {
                 agent.update(&b).unwrap();
@@ -50,9 +50,14 @@ fn the_pre_tanh_penalty_holds_the_deterministic_actor_in() {
 }
 
 #[test]
-fn sac_has_no_pre_tanh_penalty() {
-    let hp = LearnerConfig { algo: Algo::Sac, actor_preact_penalty: 0.1, ..Default::default() };
-    assert_eq!(hp.resolved(ACT).actor_preact_penalty, 0.0);
+fn the_pre_tanh_penalty_defaults_to_pfr_deterministic_actors_only() {
+    let resolved = |algo, set: Option<f64>, pfr| LearnerConfig { algo, actor_preact_penalty: set, ..Default::default() }.resolved(ACT, pfr).actor_preact_penalty;
+    for algo in [Algo::Td3, Algo::Ddpg] {
+        assert_eq!(resolved(algo, None, true), Some(1e-3), "{algo:?} on PFR");
+        assert_eq!(resolved(algo, None, false), Some(0.0), "{algo:?} on EPR: the paper's loss");
+        assert_eq!(resolved(algo, Some(0.0), true), Some(0.0), "{algo:?}: set to 0, off");
+    }
+    assert_eq!(resolved(Algo::Sac, Some(0.1), true), Some(0.0), "SAC has none");
 }
 
 #[test]

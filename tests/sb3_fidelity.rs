@@ -81,6 +81,8 @@ fn learner(algo: Algo, reuse_critic_features: bool) -> LearnerConfig {
         target_policy_noise: (algo == Algo::Td3).then_some(0.2),
         target_noise_clip: (algo == Algo::Td3).then_some(0.15),
         reuse_critic_features,
+        // SB3's loss: no pre-tanh penalty (our default for TD3 and DDPG on the potential field).
+        actor_preact_penalty: Some(0.0),
         ..Default::default()
     }
 }

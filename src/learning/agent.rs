@@ -88,7 +88,7 @@ impl Agent {
     /// Fresh networks, initialised from `seed` (weights) and a derived stream (noise).
     pub fn new(hp: &LearnerConfig, input: InputSpec, act_dim: usize, seed: u64) -> Result<Self> {
         hp.validate()?;
-        let hp = hp.resolved(act_dim);
+        let hp = hp.resolved(act_dim, matches!(input, InputSpec::Grid { .. }));
         let spec = NetSpec { algo: hp.algo, input, act_dim, hidden: hp.hidden.clone(), n_critics: hp.n_critics() };
         let mut init = ChaCha8Rng::seed_from_u64(seed);
         let mut pb = ParamBuilder::new("actor", &mut init);

@@ -64,14 +64,16 @@ pub struct LearnerConfig {
     /// sweep cell hashes) from before the option stay valid.
     #[serde(skip_serializing_if = "Precision::is_f32")]
     pub precision: Precision,
-    /// Extension against saturating deterministic actors (TD3, DDPG; SAC, whose entropy term
-    /// holds its mean back, has none, and its resolved config says 0): λ of a
-    /// penalty λ · mean over the batch of Σ_j u_j² on the actor head's pre-tanh output u, added
-    /// to the actor loss, as rlkit's DDPG `policy_pre_activation_weight`. 0 is the paper's loss.
-    /// (The three extension keys are left out of a written config while off, so runs and sweep
-    /// cells made before they existed keep their configs and hashes.)
-    #[serde(skip_serializing_if = "is_zero")]
-    pub actor_preact_penalty: f64,
+    /// Against saturating deterministic actors (README, "Deviations"): λ of a penalty
+    /// λ · mean over the batch of Σ_j u_j² on the actor head's pre-tanh output u, added to TD3's
+    /// and DDPG's actor loss, as rlkit's DDPG `policy_pre_activation_weight`. Unset (null), it is
+    /// `PFR_PREACT_PENALTY` for TD3 and DDPG on the potential field, where without it their
+    /// actors sit at the box edge (results/saturation/), and 0 (the paper's loss) for EPR; SAC,
+    /// whose entropy term holds its mean back, never has one. The run's config.json writes the
+    /// value used. (The extension keys are left out of a written config while unset or off, so
+    /// runs and sweep cells made before they existed keep their configs and hashes.)
+    #[serde(skip_serializing_if = "unset_or_zero")]
+    pub actor_preact_penalty: Option<f64>,
     /// Extension: the actor reads the critic's encoder features with the gradient stopped, so
     /// the critic's loss alone trains the CNN (the practice of pixel-based DrQ-v2 and SAC-AE);
     /// the actor's own encoder weights are a copy of the critic's, refreshed after every critic
@@ -83,9 +85,13 @@ pub struct LearnerConfig {
     pub actor_learning_rate: Option<f64>,
 }
 
-fn is_zero(v: &f64) -> bool {
-    *v == 0.0
+fn unset_or_zero(v: &Option<f64>) -> bool {
+    v.is_none_or(|v| v == 0.0)
 }
+
+/// The pre-tanh penalty TD3 and DDPG take on the potential field unless told otherwise: rlkit's
+/// DDPG default `policy_pre_activation_weight`, as the saturation issue proposed it (not tuned).
+pub const PFR_PREACT_PENALTY: f64 = 1e-3;
 
 impl Default for LearnerConfig {
     fn default() -> Self {
@@ -109,7 +115,7 @@ impl Default for LearnerConfig {
             skip_terminal_targets: true,
             reuse_critic_features: true,
             precision: Precision::F32,
-            actor_preact_penalty: 0.0,
+            actor_preact_penalty: None,
             actor_reads_critic_encoder: false,
             actor_learning_rate: None,
         }
@@ -132,6 +138,14 @@ impl LearnerConfig {
     pub fn n_critics(&self) -> usize {
         self.n_critics.unwrap_or(if self.algo == Algo::Ddpg { 1 } else { 2 })
     }
+    /// λ of the pre-tanh penalty for networks with (`encoder`: PFR) or without an encoder.
+    pub fn actor_preact_penalty(&self, encoder: bool) -> f64 {
+        match (self.algo, self.actor_preact_penalty) {
+            (Algo::Sac, _) => 0.0,
+            (_, Some(l)) => l,
+            (_, None) => if encoder { PFR_PREACT_PENALTY } else { 0.0 },
+        }
+    }
     pub fn actor_learning_rate(&self) -> f64 {
         self.actor_learning_rate.unwrap_or(self.learning_rate)
     }
@@ -139,8 +153,9 @@ impl LearnerConfig {
         self.target_entropy.unwrap_or(-(act_dim as f64))
     }
 
-    /// Every algorithm-dependent default written out, as it goes into a run's config.json.
-    pub fn resolved(&self, act_dim: usize) -> Self {
+    /// Every algorithm-dependent default written out, as it goes into a run's config.json
+    /// (`encoder`: the networks have a CNN encoder, PFR).
+    pub fn resolved(&self, act_dim: usize, encoder: bool) -> Self {
         Self {
             batch_size: Some(self.batch_size()),
             policy_delay: Some(self.policy_delay()),
@@ -148,7 +163,7 @@ impl LearnerConfig {
             target_noise_clip: Some(self.target_noise_clip()),
             n_critics: Some(self.n_critics()),
             target_entropy: (self.algo == Algo::Sac).then(|| self.target_entropy(act_dim)),
-            actor_preact_penalty: if self.algo == Algo::Sac { 0.0 } else { self.actor_preact_penalty },
+            actor_preact_penalty: Some(self.actor_preact_penalty(encoder)),
             ..self.clone()
         }
     }
@@ -167,7 +182,7 @@ impl LearnerConfig {
         ensure!(self.target_policy_noise() >= 0.0 && self.target_noise_clip() >= 0.0, "target noise must be non-negative");
         ensure!(self.exploration_noise >= 0.0, "learner.exploration_noise must be non-negative");
         ensure!(self.init_ent_coef > 0.0, "learner.init_ent_coef must be positive");
-        ensure!(self.actor_preact_penalty >= 0.0 && self.actor_preact_penalty.is_finite(), "learner.actor_preact_penalty must be a finite non-negative number");
+        ensure!(self.actor_preact_penalty.is_none_or(|l| l >= 0.0 && l.is_finite()), "learner.actor_preact_penalty must be a finite non-negative number");
         ensure!(self.actor_learning_rate.is_none_or(|lr| lr > 0.0 && lr.is_finite()), "learner.actor_learning_rate must be positive");
         Ok(())
     }

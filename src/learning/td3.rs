@@ -45,7 +45,7 @@ pub fn update(agent: &mut Agent, batch: &Batch) -> Result<UpdateStats> {
         let (u, _) = agent.actor_head(&batch.obs, &features)?;
         let (a_pi, _) = agent.actor.squash((u.clone(), None))?;
         let mut loss = (agent.critic.q1_from_features(&critic_view, &features, &a_pi)?.mean_all()? * -1.0)?;
-        let lambda = agent.hp.actor_preact_penalty;
+        let lambda = agent.hp.actor_preact_penalty.unwrap_or(0.0);
         if lambda > 0.0 {
             loss = (loss + (u.sqr()?.sum_keepdim(1)?.mean_all()? * lambda)?)?;
         }

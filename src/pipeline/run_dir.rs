@@ -35,7 +35,9 @@ pub fn read_run_config(dir: &Path) -> Result<Config> {
     let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
     let raw: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))?;
     if raw.get("pfr").and_then(|p| p.get("state")).is_none() {
+        // Nor had it a pre-tanh penalty (a key of the same change).
         cfg.pfr.state = PfrState::KernelObject;
+        cfg.learner.actor_preact_penalty.get_or_insert(0.0);
     }
     Ok(cfg)
 }
@@ -81,7 +83,7 @@ pub fn train_in(cfg: &Config, dir: &Path, resume: bool, interrupt: &AtomicBool) 
         t
     } else {
         let mut resolved = cfg.clone();
-        resolved.learner = cfg.learner.resolved(4);
+        resolved.learner = cfg.learner.resolved(4, tc.repr == Repr::Pfr);
         write_run_config(dir, &resolved)?;
         Trainer::new(&resolved, input, 4, Some(dir))?
     };
