@@ -174,10 +174,40 @@ fn a_cell_outside_the_sweep_is_a_one_line_error() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Two `sweep run` processes started together on one sweep: each cell is trained by one of them
+/// (the other skips it while its lock is held, or finds it done), and the cells are what one
+/// runner makes under --sync.
+#[test]
+fn two_runners_train_every_cell_once() {
+    let cells = ["sac-epr-k0-milk-s0", "sac-epr-k0-milk-s1"];
+    let one = root("one-runner");
+    let sweep = write_sweep(&one, 160);
+    assert!(run(&sweep).status.success());
+    let two = root("two-runners");
+    let sweep = write_sweep(&two, 160);
+    let spawn = || bin().args(["sweep", "run", sweep.to_str().unwrap()]).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    let (a, b) = (spawn(), spawn());
+    let (a, b) = (a.wait_with_output().unwrap(), b.wait_with_output().unwrap());
+    assert!(a.status.success() && b.status.success(), "{}{}", String::from_utf8_lossy(&a.stderr), String::from_utf8_lossy(&b.stderr));
+    let said = format!("{}{}", String::from_utf8_lossy(&a.stdout), String::from_utf8_lossy(&b.stdout));
+    for c in cells {
+        let trained = said.lines().filter(|l| l.contains(&format!("] {c} done in"))).count();
+        assert_eq!(trained, 1, "{c} trained {trained} times:\n{said}");
+        let (x, y) = (one.join("out").join(c), two.join("out").join(c));
+        assert_eq!(policy(&x), policy(&y), "{c}");
+        assert_eq!(std::fs::read_to_string(x.join("evaluation.csv")).unwrap(), std::fs::read_to_string(y.join("evaluation.csv")).unwrap());
+    }
+    let _ = std::fs::remove_dir_all(&one);
+    let _ = std::fs::remove_dir_all(&two);
+}
+
 /// The committed sweep results stay valid: every committed cell folder of the shipped sweeps
 /// (one with a cell.json) is still `done` under the current settings. A config key added with a
 /// default that changes the hash of every cell (a new field written into every config) fails here
-/// before it silently makes hours of committed results stale.
+/// before it silently makes hours of committed results stale. Two kinds of cell were made stale
+/// on purpose and may stay so until they are trained again: PFR cells made before `pfr.state`
+/// (their config.json has none), and cells that kept only their final policy though their
+/// validation peaked earlier.
 #[test]
 fn committed_sweep_cells_stay_done() {
     use safethrow::experiments::sweep::{CellStatus, SweepSpec, cell_status};
@@ -192,7 +222,10 @@ fn committed_sweep_cells_stay_done() {
                 continue;
             }
             let status = cell_status(&spec, &cell, &dir).unwrap();
-            assert!(matches!(status, CellStatus::Done), "{sweep}: committed cell {} is now {status:?}", cell.id);
+            let config: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("config.json")).unwrap()).unwrap();
+            let before_pfr_state = cell.id.contains("-pfr") && config["pfr"].get("state").is_none();
+            let expected = matches!(status, CellStatus::Done) || matches!(status, CellStatus::BestNotKept) || (before_pfr_state && matches!(status, CellStatus::Stale { .. }));
+            assert!(expected, "{sweep}: committed cell {} is now {status:?}", cell.id);
             checked += 1;
         }
     }

@@ -1,7 +1,7 @@
 //! `safethrow sweep …`: batch experiments defined by a sweep file (configs/sweeps/*.json).
 use super::{print_json, say};
 use crate::config::Config;
-use crate::experiments::sweep::{CellStatus, Rates, SweepSpec, ThreadPlan, plan, run_cells};
+use crate::experiments::sweep::{CellEvent, CellStatus, Rates, SweepSpec, ThreadPlan, plan, run_cells};
 use anyhow::{Context, Result, bail};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -171,7 +171,11 @@ pub fn run(_cfg: Config, what: What) -> Result<()> {
             let workers = eval_workers.unwrap_or_else(crate::experiments::parallel::default_workers).max(1);
             let total = selected.len();
             let mut finished = 0usize;
-            let complete = run_cells(&spec, &selected, thread_plan, workers, &INTERRUPTED, |f| {
+            let complete = run_cells(&spec, &selected, thread_plan, workers, &INTERRUPTED, |event| {
+                let f = match event {
+                    CellEvent::Finished(f) => f,
+                    CellEvent::HeldElsewhere(cell) => return say!("{} is being run by another runner (it holds {}): skipped", cell.id, crate::experiments::sweep::LOCK_FILE),
+                };
                 finished += 1;
                 let cells: Vec<String> = f.evaluation.iter().map(|e| format!("{} K{} {:.3}", e.object, e.obstacles, e.success_rate)).collect();
                 let from = if f.continued_from > 0 { format!(" (continued from step {})", f.continued_from) } else { String::new() };

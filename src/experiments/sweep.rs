@@ -404,15 +404,39 @@ impl ThreadPlan {
     }
 }
 
-/// Trains and evaluates `cells` in order (see the module). `threads`, when given, replaces each
-/// cell's thread plan.
+/// Held while a runner trains or evaluates a cell: an advisory lock on this file in the cell's
+/// folder, released by the kernel when the runner's process ends however it ends, so a crashed
+/// runner never leaves a stale lock.
+pub const LOCK_FILE: &str = "cell.lock";
+
+/// What `run_cells` reports after each cell it did not skip as done.
+pub enum CellEvent<'a> {
+    Finished(Finished<'a>),
+    /// Another runner (another `sweep run`, a requeued or duplicated array task) holds the cell.
+    HeldElsewhere(&'a Cell),
+}
+
+/// Takes the cell's lock if no other runner holds it (None if one does).
+fn lock_cell(dir: &Path) -> Result<Option<std::fs::File>> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let path = dir.join(LOCK_FILE);
+    let file = std::fs::OpenOptions::new().create(true).truncate(false).write(true).open(&path).with_context(|| format!("cannot open {}", path.display()))?;
+    match file.try_lock() {
+        Ok(()) => Ok(Some(file)),
+        Err(std::fs::TryLockError::WouldBlock) => Ok(None),
+        Err(std::fs::TryLockError::Error(e)) => Err(e).with_context(|| format!("cannot lock {}", path.display())),
+    }
+}
+
+/// Trains and evaluates `cells` in order (see the module), each under its lock: a cell another
+/// runner holds is skipped and reported. `threads`, when given, replaces each cell's thread plan.
 pub fn run_cells(
     spec: &SweepSpec,
     cells: &[Cell],
     threads: Option<ThreadPlan>,
     eval_workers: usize,
     interrupt: &std::sync::atomic::AtomicBool,
-    mut on_finished: impl FnMut(Finished) -> Result<()>,
+    mut on_event: impl FnMut(CellEvent) -> Result<()>,
 ) -> Result<bool> {
     use crate::pipeline::best_policy::PolicyChoice;
     use crate::pipeline::run_dir::{Conditions, evaluate_grid, prepare_out, read_run_config, train_in, write_grid_csv};
@@ -424,6 +448,11 @@ pub fn run_cells(
         let dir = out.join(&cell.id);
         let started = std::time::Instant::now();
         let mut continued_from = 0;
+        // The status is read under the lock: the runner that held it may have finished the cell.
+        let Some(_lock) = lock_cell(&dir)? else {
+            on_event(CellEvent::HeldElsewhere(cell))?;
+            continue;
+        };
         match cell_status(spec, cell, &dir)? {
             CellStatus::Done => continue,
             CellStatus::Stale { recorded, now } => {
@@ -460,7 +489,7 @@ pub fn run_cells(
         }
         let evaluation = evaluate_grid(&dir, &cell.evaluation, spec.evaluation.episodes, spec.test_seed, eval_workers, false, &Conditions::default(), false, PolicyChoice::Best)?;
         write_grid_csv(&dir.join(EVALUATION_FILE), &evaluation)?;
-        on_finished(Finished { cell, continued_from, evaluation: &evaluation, seconds: started.elapsed().as_secs_f64() })?;
+        on_event(CellEvent::Finished(Finished { cell, continued_from, evaluation: &evaluation, seconds: started.elapsed().as_secs_f64() }))?;
     }
     Ok(true)
 }
