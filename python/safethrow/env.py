@@ -25,7 +25,8 @@ def outcome_info(raw: dict) -> dict:
 class ThrowEnv(gym.Env):
     """Arguments: ``object`` (milk, banana, coke_can, sneaker), ``obstacles`` (0–5, or "mixed":
     0–5 drawn per scene), ``repr`` ("epr" or "pfr"), ``grid`` (the PFR grid side M; default: the
-    config's, 15), ``config`` (a safethrow JSON config file; default: the built-in defaults),
+    config's, 15), ``config`` (a safethrow JSON config file, or a run folder's config.json, read as
+    ``safethrow eval --run`` reads it; default: the built-in defaults),
     ``randomize_object`` (draw the object's mass, size, centre of mass and friction anew each reset
     from the config's ``object_randomization`` ranges, as ``safethrow train`` does with them; the
     draw follows the scene seed; default off, as for evaluation).

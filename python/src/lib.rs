@@ -33,7 +33,14 @@ struct Setup {
 }
 
 fn setup(object: &str, obstacles: &str, repr: &str, grid: Option<usize>, config: Option<PathBuf>, randomize_object: bool) -> anyhow::Result<Setup> {
-    let cfg = Config::load(config.as_deref())?.with_grid(grid)?;
+    // A run folder's config.json (beside its policy) is read as `safethrow eval --run` reads it,
+    // so a run made before a key existed gets the task it was trained on.
+    let run_folder = config.as_deref().filter(|p| p.file_name().is_some_and(|n| n == "config.json")).and_then(|p| p.parent()).filter(|d| d.join("policy.safetensors").exists());
+    let cfg = match run_folder {
+        Some(dir) => safethrow::pipeline::run_dir::read_run_config(dir)?,
+        None => Config::load(config.as_deref())?,
+    }
+    .with_grid(grid)?;
     // Randomization draws from the config's ranges; without them the flag would silently do nothing.
     anyhow::ensure!(
         !randomize_object || cfg.object_randomization.is_some(),

@@ -37,7 +37,7 @@ def test_numpy_actor_and_env_reproduce_safethrow_eval(cli, tmp_path, run, repr, 
 
 def test_batched_actions_match_single():
     actor = safethrow.policy.load(RUNS / "sac_pfr15_milk_mixed" / "policy.safetensors")
-    env = safethrow.ThrowEnv("milk", 3, "pfr")
+    env = safethrow.ThrowEnv("milk", 3, "pfr", config=RUNS / "sac_pfr15_milk_mixed" / "config.json")
     obs = [env.reset(seed=s)[0] for s in range(4)]
     batch = {k: np.stack([o[k] for o in obs]) for k in obs[0]}
     np.testing.assert_allclose(actor(batch), np.stack([actor(o) for o in obs]), atol=1e-6)
@@ -61,7 +61,7 @@ def test_policy_in_an_sb3_actor_acts_as_the_numpy_actor(run, repr, obstacles):
     from safethrow.sb3 import model_for
 
     path = RUNS / run / "policy.safetensors"
-    env = safethrow.ThrowEnv("milk", obstacles, repr)
+    env = safethrow.ThrowEnv("milk", obstacles, repr, config=RUNS / run / "config.json")
     model = model_for(path, env)
     actor = policy_mod.load(path)
     for seed in range(5):

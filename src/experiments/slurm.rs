@@ -49,9 +49,17 @@ fn check_time(t: &str) -> Result<()> {
     Ok(())
 }
 
-/// Single-quotes a value for the shell.
+/// Single-quotes a value for the shell: nothing in it is expanded or splits it, newlines included.
 fn quoted(s: &str) -> String {
     format!("'{}'", s.replace('\'', r"'\''"))
+}
+
+/// A value written where no quoting helps (`#SBATCH` lines, which sbatch reads itself, and
+/// comments, which a newline would end): refused unless it is plain, with a one-line error.
+fn plain(what: &str, s: &str) -> Result<()> {
+    let ok = !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || "_-./+,:@%=".contains(c));
+    ensure!(ok, "{what} {s:?} would be written into an #SBATCH line: use only letters, digits and _-./+,:@%=");
+    Ok(())
 }
 
 pub fn emit(spec: &SweepSpec, sweep_file: &Path, opt: &SlurmOptions) -> Result<Emitted> {
@@ -68,6 +76,8 @@ pub fn emit(spec: &SweepSpec, sweep_file: &Path, opt: &SlurmOptions) -> Result<E
     let dir = opt.dir.clone().unwrap_or_else(|| Config::locate(&spec.out).join("slurm"));
     std::fs::create_dir_all(dir.join("logs")).with_context(|| format!("cannot create {}", dir.display()))?;
     let dir = dir.canonicalize().with_context(|| format!("cannot resolve {}", dir.display()))?;
+    plain("the sweep name", &spec.name)?;
+    plain("the scripts' folder", &dir.display().to_string())?;
     let sweep_abs = sweep_file.canonicalize().with_context(|| format!("cannot resolve sweep {}", sweep_file.display()))?;
 
     let mut tsv = String::from("index\tid\thash\n");
@@ -205,5 +215,96 @@ mod tests {
         o.partition = Some("a b".into());
         assert!(emit(&spec, &path, &o).unwrap_err().to_string().contains("not a partition name"));
         std::fs::remove_dir_all(&dir).ok();
+    }
+}
+
+/// Hostile names: what the scripts run is what was asked for, and nothing else runs.
+#[cfg(test)]
+mod shell_tests {
+    use super::*;
+
+    const HOSTILE: &str = "it's a \"dir\" $(touch INJECTED_1) `touch INJECTED_2`\nnext; touch INJECTED_3";
+
+    fn sweep_in(dir: &Path, name: &str) -> (SweepSpec, PathBuf) {
+        let text = serde_json::json!({
+            "name": name, "out": dir.join("out"),
+            "algorithms": ["sac"], "objects": ["milk"],
+            "epr": {"train_obstacles": ["0"], "steps": 100, "seeds": [0]},
+            "evaluation": {"objects": ["milk"], "obstacles": [0], "episodes": 4},
+            "validation_seed": 900000000u64, "test_seed": 700000000u64
+        });
+        let path = dir.join("sweep.json");
+        std::fs::write(&path, text.to_string()).unwrap();
+        (SweepSpec::load(&path).unwrap(), path)
+    }
+
+    fn no_injection(root: &Path) {
+        for entry in walk(root) {
+            let name = entry.file_name().unwrap_or_default().to_string_lossy().to_string();
+            assert!(!name.starts_with("INJECTED_"), "a command ran: {}", entry.display());
+        }
+        for dir in [std::env::temp_dir(), std::env::current_dir().unwrap()] {
+            for i in 1..=3 {
+                assert!(!dir.join(format!("INJECTED_{i}")).exists(), "a command ran in {}", dir.display());
+            }
+        }
+    }
+
+    fn walk(root: &Path) -> Vec<PathBuf> {
+        let mut out = Vec::new();
+        let mut todo = vec![root.to_path_buf()];
+        while let Some(d) = todo.pop() {
+            for e in std::fs::read_dir(&d).unwrap() {
+                let p = e.unwrap().path();
+                if p.is_dir() {
+                    todo.push(p.clone());
+                }
+                out.push(p);
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn hostile_paths_are_quoted_and_hostile_sbatch_values_refused() {
+        let root = std::env::temp_dir().join(format!("safethrow-slurm-hostile-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        // The sweep file, the working folder and the binary live under a hostile name.
+        let work = root.join(HOSTILE);
+        std::fs::create_dir_all(&work).unwrap();
+        let (spec, sweep) = sweep_in(&work, "tiny");
+        let record = root.join("argv.txt");
+        let binary = work.join("safe throw $(touch INJECTED_1)");
+        std::fs::write(&binary, format!("#!/bin/bash\nprintf '%s\\n' \"$PWD\" \"$@\" > '{}'\n", record.display())).unwrap();
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(&binary, std::fs::Permissions::from_mode(0o755)).unwrap();
+        let opt = SlurmOptions { partition: None, time: "10".into(), max_parallel: None, dir: Some(root.join("slurm")), binary: binary.clone(), workdir: work.clone() };
+        let e = emit(&spec, &sweep, &opt).unwrap();
+        for script in [ARRAY_SCRIPT, COLLECT_SCRIPT, SUBMIT_SCRIPT] {
+            let out = std::process::Command::new("bash").arg("-n").arg(e.dir.join(script)).output().unwrap();
+            assert!(out.status.success(), "{script}: {}", String::from_utf8_lossy(&out.stderr));
+        }
+        // A dry run of the array task: it runs the binary with exactly the sweep's arguments.
+        let out = std::process::Command::new("bash").arg(e.dir.join(ARRAY_SCRIPT)).env("SLURM_ARRAY_TASK_ID", "0").current_dir(&root).output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let argv: Vec<String> = std::fs::read_to_string(&record).unwrap().trim_end_matches('\n').split('\n').map(str::to_string).collect();
+        let sweep_abs = sweep.canonicalize().unwrap().display().to_string();
+        // $PWD and the sweep path hold a newline: compare the printed lines as a whole.
+        let expected = [work.canonicalize().unwrap().display().to_string(), "sweep".into(), "run".into(), sweep_abs.clone(), "--cells".into(), "sac-epr-k0-milk-s0".into(), "--eval-workers".into(), "1".into()].join("\n");
+        assert_eq!(argv.join("\n"), expected);
+        let out = std::process::Command::new("bash").arg(e.dir.join(COLLECT_SCRIPT)).current_dir(&root).output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(std::fs::read_to_string(&record).unwrap().ends_with(&format!("sweep\ncollect\n{sweep_abs}\n")));
+        no_injection(&root);
+
+        // Where quoting cannot help (#SBATCH lines, comments) a hostile value is refused.
+        let (hostile_name, path) = sweep_in(&work, "t $(touch INJECTED_1)\n#");
+        let err = emit(&hostile_name, &path, &opt).unwrap_err().to_string();
+        assert!(err.contains("the sweep name") && !err.contains('\n'), "{err}");
+        let (spec, path) = sweep_in(&work, "tiny");
+        let err = emit(&spec, &path, &SlurmOptions { dir: Some(work.join("slurm")), ..opt.clone() }).unwrap_err().to_string();
+        assert!(err.contains("the scripts' folder"), "{err}");
+        no_injection(&root);
+        std::fs::remove_dir_all(&root).ok();
     }
 }
