@@ -46,7 +46,7 @@ pub fn evaluate_policy_episodes<T: Task>(
     seed: u64,
     threads: usize,
 ) -> Result<Vec<Episode>> {
-    let act = |obs: &[f32]| Ok(policy.act_with_pre_tanh(obs, 1).map(|(a, u)| (a, Some(u)))?);
+    let act = |obs: &[f32]| policy.act_with_pre_tanh(obs, 1).map(|(a, u)| (a, Some(u)));
     let judge = |obs: &[f32], a: &[f32]| critic.map(|c| Ok(c.value(obs, a, 1)?[0])).transpose();
     run_episodes(&act, &judge, make_task, episodes, seed, threads)
 }
