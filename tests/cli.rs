@@ -168,11 +168,13 @@ fn sweep_plan_lists_table_one_and_refuses_bad_sweeps() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let cells = v["cells"].as_array().unwrap();
-    // 3 algorithms × 4 EPR counts × 3 seeds, and SAC-PFR × 3 seeds + TD3- and DDPG-PFR × 1.
-    assert_eq!(cells.len(), 41);
+    // 3 algorithms × 4 EPR counts × 3 seeds, and 3 algorithms × PFR15 × 3 seeds.
+    assert_eq!(cells.len(), 45);
     assert_eq!(v["test_seed"], 700000000);
-    assert!(cells.iter().any(|c| c["cell"]["id"] == "td3-pfr15-kmixed-milk-s0"));
-    assert!(!cells.iter().any(|c| c["cell"]["id"] == "td3-pfr15-kmixed-milk-s1"));
+    assert!(cells.iter().any(|c| c["cell"]["id"] == "td3-pfr15-kmixed-milk-s2"));
+    // PFR cells validate every 5000 steps (the best validated policy is picked among those).
+    let pfr = cells.iter().find(|c| c["cell"]["id"] == "ddpg-pfr15-kmixed-milk-s1").unwrap();
+    assert_eq!(pfr["cell"]["eval_every"], 5000);
     let bad = tmp("bad_sweep.json");
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/sweeps/table1.json")).unwrap();
     std::fs::write(&bad, text.replace("\"objects\": [\"milk\"]", "\"objects\": []")).unwrap();
@@ -188,9 +190,9 @@ fn sweep_emit_slurm_writes_the_array_for_table_one_and_refuses_bad_input() {
     let out = safethrow(&["sweep", "emit", "slurm", "configs/sweeps/table1.json", "--dir", dir.to_str().unwrap(), "--partition", "cpu", "--max-parallel", "8"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let array = std::fs::read_to_string(dir.join("array.sbatch")).unwrap();
-    assert!(array.contains("#SBATCH --array=0-40%8"), "{array}");
+    assert!(array.contains("#SBATCH --array=0-44%8"), "{array}");
     let tsv = std::fs::read_to_string(dir.join("cells.tsv")).unwrap();
-    assert_eq!(tsv.lines().count(), 42, "a header and 41 cells");
+    assert_eq!(tsv.lines().count(), 46, "a header and 45 cells");
     assert!(tsv.contains("\ttd3-pfr15-kmixed-milk-s0\t"));
     assert_fails_naming(&["sweep", "emit", "slurm", "configs/sweeps/nope.json"], "cannot read sweep");
     assert_fails_naming(&["sweep", "emit", "slurm", "configs/sweeps/table1.json", "--dir", dir.to_str().unwrap(), "--time", "soon"], "not a SLURM time");

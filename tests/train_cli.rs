@@ -311,8 +311,12 @@ fn handover_thresholds_the_saved_critic() {
     let below = values.iter().filter(|v| (**v as f32) < threshold as f32).count() as f64 / values.len() as f64;
     assert_eq!(e["handover"][0]["handover_rate"].as_f64().unwrap(), below);
     assert_eq!(e["handover"][0]["handover_rate"], cell["test"]["handover_rate"]);
-    // Without critic.safetensors the checkpoint's critic is used (and written out again).
-    std::fs::remove_file(out.join("critic.safetensors")).unwrap();
+    // A run from before best policies and saved critics (this one's only validation is its
+    // last step, so its best is its final policy): the checkpoint's critic is used (and
+    // written out again).
+    for f in ["critic.safetensors", "policy_best.safetensors", "critic_best.safetensors", "best.json"] {
+        std::fs::remove_file(out.join(f)).unwrap();
+    }
     assert_eq!(handover(&[])[0]["threshold"], cell["threshold"]);
     assert!(out.join("critic.safetensors").exists());
     assert_fails_naming(&["handover", "--run", run, "--obstacles", "0", "--validation-seed", "700000010", "--out", hdir.to_str().unwrap()], "overlap");

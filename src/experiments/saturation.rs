@@ -140,13 +140,14 @@ pub fn markdown(points: &[Point], provenance: &str) -> String {
     }
     let mut s = String::new();
     let _ = writeln!(s, "# Saturation diagnosis: PFR15, milk, mixed 0–5 obstacles\n\n{provenance}\n");
-    let _ = writeln!(s, "At each run's last validation (mean over seeds, then each seed): the share of validation throws with some action component at |a| ≥ 0.999, the mean |pre-tanh| output, the critic loss (mean over the last log window), the exploring training throws' success (last 1000), the validation success and each seed's best validation success.\n");
+    let _ = writeln!(s, "At each run's last validation (mean over seeds, then each seed): the share of validation throws with some action component at |a| ≥ 0.999, the mean |pre-tanh| output, the critic loss (mean over the last log window), the exploring training throws' success (last 1000), the validation success and each seed's best validation success (over trained policies: SB3's step-0 check of the untrained actor is listed per step below but not counted as a best).\n");
     let _ = writeln!(s, "| source | variant | algorithm | seeds | last step | at edge | mean pre-tanh | critic loss | training success | validation success | best validation |");
     let _ = writeln!(s, "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     for ((source, variant, algorithm), seeds) in &runs {
         let last: Vec<&Point> = seeds.values().filter_map(|v| v.iter().max_by_key(|p| p.step).copied()).collect();
         let col = |f: fn(&Point) -> f64, d: usize| over_seeds(&last.iter().map(|p| f(p)).collect::<Vec<_>>(), d);
-        let best: Vec<f64> = seeds.values().map(|v| v.iter().map(|p| p.validation_success).fold(f64::NEG_INFINITY, f64::max)).collect();
+        // Over trained policies only (SB3's checks start with the untrained actor at step 0).
+        let best: Vec<f64> = seeds.values().map(|v| v.iter().filter(|p| p.step > 0).map(|p| p.validation_success).fold(f64::NEG_INFINITY, f64::max)).collect();
         let steps: Vec<u64> = last.iter().map(|p| p.step).collect();
         let _ = writeln!(
             s,

@@ -199,7 +199,9 @@ pub fn evaluate_grid(
         let throws = if demo {
             evaluate_episodes(&|_: &[f32]| Ok(vec![0.0f32; 4]), make, episodes, seed, workers)?
         } else {
-            let critic = with_critic.then(|| load_critic(&critic_file, &dir.join(CHECKPOINT), &expected)).transpose()?;
+            // Only the final critic may come from the checkpoint: the best one is its own file.
+            let checkpoint = if critic_file == dir.join(CRITIC) { dir.join(CHECKPOINT) } else { critic_file.clone() };
+            let critic = with_critic.then(|| load_critic(&critic_file, &checkpoint, &expected)).transpose()?;
             evaluate_policy_episodes(&load_policy(&policy_file, &expected)?, critic.as_ref(), make, episodes, seed, workers)?
         };
         let e = summarize(&throws);
