@@ -5,8 +5,9 @@
 #
 #   bash scripts/same_bits.sh OLD_BINARY NEW_BINARY [OUT_DIR]
 #
-# PFR checks pin `pfr.state` to the layout of the older build when B knows the key and A does not
-# (a config with the key added for B only), so a build from before the key compares too.
+# PFR checks pin `pfr.state` to the layout of the older build, and TD3's and DDPG's pre-tanh
+# penalty to its loss (0), when B knows the keys and A does not (a config with them added for B
+# only), so a build from before them compares too.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 a=${1:?usage: same_bits.sh OLD_BINARY NEW_BINARY [OUT_DIR]}
@@ -35,6 +36,7 @@ config_for() {
 import json, sys
 cfg = json.load(open(sys.argv[1]))
 cfg.setdefault("pfr", {})["state"] = "kernel_object"
+cfg.setdefault("learner", {})["actor_preact_penalty"] = 0.0
 json.dump(cfg, open(sys.argv[2], "w"), indent=2)
 EOF
     echo "$pinned"
