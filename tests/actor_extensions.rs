@@ -85,3 +85,20 @@ fn an_actor_reading_the_critic_encoder_acts_with_it_and_leaves_the_critic_as_it_
         assert_ne!(values(&own.actor_p.live()), values(&reads.actor_p.live()), "{algo:?}");
     }
 }
+
+#[test]
+fn the_actor_learning_rate_sets_the_actors_step_only() {
+    let input = InputSpec::Flat { dim: 3 };
+    let b = batch(input, 32);
+    let base = LearnerConfig { algo: Algo::Td3, hidden: vec![16], batch_size: Some(32), policy_delay: Some(1), ..Default::default() };
+    let slow = LearnerConfig { actor_learning_rate: Some(3e-5), ..base.clone() };
+    let (mut a, mut s) = (Agent::new(&base, input, ACT, 3).unwrap(), Agent::new(&slow, input, ACT, 3).unwrap());
+    let before = values(&a.actor_p.live());
+    a.update(&b).unwrap();
+    s.update(&b).unwrap();
+    // Adam's first step moves each weight by about lr: a tenth of the learning rate, a tenth of the move.
+    let moved = |agent: &Agent| -> f32 { values(&agent.actor_p.live()).iter().flatten().zip(before.iter().flatten()).map(|(x, y)| (x - y).abs()).sum() };
+    let ratio = moved(&s) / moved(&a);
+    assert!((0.08..0.12).contains(&ratio), "actor moved {ratio} as far at a tenth of the rate");
+    assert_eq!(values(&a.critic_p.live()), values(&s.critic_p.live()), "the critic's rate is unchanged");
+}
