@@ -240,8 +240,12 @@ impl Config {
     /// Reads a JSON config; missing keys take defaults, unknown keys are errors naming the key.
     pub fn from_file(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).with_context(|| format!("cannot read config {}", path.display()))?;
-        let cfg: Config =
-            serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("config {}: {e}", path.display()))?;
+        Self::from_text(&text, path)
+    }
+
+    /// `from_file` on text already read from `path` (named in errors).
+    pub fn from_text(text: &str, path: &Path) -> Result<Self> {
+        let cfg: Config = serde_json::from_str(text).map_err(|e| anyhow::anyhow!("config {}: {e}", path.display()))?;
         cfg.validate().with_context(|| format!("config {}", path.display()))?;
         Ok(cfg)
     }

@@ -136,12 +136,11 @@ pub fn summarize(episodes: &[Episode]) -> EvalSummary {
 
 /// The mean |u| over every pre-tanh value of the throws; NaN when any throw has none.
 pub fn mean_abs_pre_tanh(episodes: &[Episode]) -> f64 {
-    let mut values = episodes.iter().map(|e| e.pre_tanh.as_deref());
-    if episodes.is_empty() || values.any(|u| u.is_none()) {
+    if episodes.is_empty() || episodes.iter().any(|e| e.pre_tanh.is_none()) {
         return f64::NAN;
     }
-    let all: Vec<f32> = episodes.iter().flat_map(|e| e.pre_tanh.iter().flatten().copied()).collect();
-    all.iter().map(|u| u.abs() as f64).sum::<f64>() / all.len().max(1) as f64
+    let (sum, n) = episodes.iter().flat_map(|e| e.pre_tanh.iter().flatten()).fold((0.0, 0usize), |(s, n), u| (s + u.abs() as f64, n + 1));
+    sum / n.max(1) as f64
 }
 
 #[cfg(test)]

@@ -31,8 +31,8 @@ pub fn read_run_config(dir: &Path) -> Result<Config> {
     if !path.exists() {
         bail!("{} holds no run ({} is missing)", dir.display(), RUN_CONFIG);
     }
-    let mut cfg = Config::from_file(&path)?;
-    let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+    let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read config {}", path.display()))?;
+    let mut cfg = Config::from_text(&text, &path)?;
     let raw: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))?;
     if raw.get("pfr").and_then(|p| p.get("state")).is_none() {
         // Nor had it a pre-tanh penalty (a key of the same change).
