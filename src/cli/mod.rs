@@ -76,16 +76,26 @@ enum Command {
     Config,
 }
 
+/// clap's own message is its first line; the usage block after it is left out.
+fn one_line(e: &clap::Error) -> anyhow::Error {
+    let text = e.to_string();
+    let first = text.lines().next().unwrap_or("invalid arguments").trim_start_matches("error: ");
+    anyhow::anyhow!("{first} (see --help)")
+}
+
+/// The configuration `safethrow <argv…>` would train a new run with, when argv is a `train`
+/// command (what `train --print-config` prints); an error for any other command.
+pub fn train_config<I: IntoIterator<Item = String>>(argv: I) -> Result<Config> {
+    let cli = Cli::try_parse_from(std::iter::once("safethrow".to_string()).chain(argv)).map_err(|e| one_line(&e))?;
+    let Command::Train(args) = cli.command else { anyhow::bail!("not a train command") };
+    train::resolve(Config::load(cli.config.as_deref())?, &args)
+}
+
 pub fn run() -> Result<()> {
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) if !e.use_stderr() => e.exit(), // --help, --version
-        Err(e) => {
-            // clap's own message is its first line; the usage block after it is left out.
-            let text = e.to_string();
-            let first = text.lines().next().unwrap_or("invalid arguments").trim_start_matches("error: ");
-            anyhow::bail!("{first} (see --help)");
-        }
+        Err(e) => return Err(one_line(&e)),
     };
     let cfg = Config::load(cli.config.as_deref())?;
     match cli.command {

@@ -57,6 +57,9 @@ pub struct Args {
     /// Replace the run already in --out.
     #[arg(long)]
     force: bool,
+    /// Print the configuration the run would use (file, defaults and these flags) and stop.
+    #[arg(long)]
+    print_config: bool,
 }
 
 impl Args {
@@ -104,7 +107,18 @@ impl Args {
     }
 }
 
+/// The configuration a new run gets from `cfg` (file and defaults) and the flags, checked.
+pub fn resolve(mut cfg: Config, args: &Args) -> Result<Config> {
+    args.apply(&mut cfg);
+    cfg.validate()?;
+    Ok(cfg)
+}
+
 pub fn run(cfg: Config, args: Args) -> Result<()> {
+    if args.print_config {
+        let cfg = if let Some(dir) = &args.resume { read_run_config(dir)? } else { resolve(cfg, &args)? };
+        return super::print_json(&cfg);
+    }
     let (cfg, dir, resuming) = match (&args.resume, &args.out) {
         (Some(dir), _) => {
             let mut cfg = read_run_config(dir)?;
