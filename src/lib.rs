@@ -9,6 +9,8 @@
 //! - [`experiments`]: what runs many throws: the solvability oracle, benchmarks, the baseline survey.
 //! - [`report`]: pictures (the PFR heatmap).
 //! - [`cli`]: the command line.
+//!
+//! Beside them, [`fuzz_counters`]: the coverage counters' registry a fuzzing build needs.
 // Checks written `!(x > 0.0)` reject NaN as well, which `x <= 0.0` would let through.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 // Joint loops index several fixed-size arrays (qpos, command, limits) by the same joint number.
@@ -17,6 +19,7 @@
 pub mod cli;
 pub mod config;
 pub mod experiments;
+pub mod fuzz_counters;
 pub mod learning;
 pub mod pipeline;
 pub mod report;

@@ -29,7 +29,7 @@ fn main() {
             std::process::exit(0);
         }
         // One line that names the problem (with its context chain), never a backtrace.
-        eprintln!("error: {err:#}");
+        eprintln!("error: {}", safethrow::cli::error_line(&err));
         std::process::exit(1);
     }
 }

@@ -76,6 +76,25 @@ enum Command {
     Config,
 }
 
+/// An error and its causes on one line, as the CLI prints it: a cause whose text the message
+/// before it already holds is left out (an I/O error wrapped by a library repeats its source),
+/// and line breaks inside a message become "; ".
+pub fn error_line(err: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in err.chain() {
+        let text = cause.to_string();
+        let text = text.trim();
+        if text.is_empty() || out.contains(text) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(text);
+    }
+    out.lines().map(str::trim).filter(|l| !l.is_empty()).collect::<Vec<_>>().join("; ")
+}
+
 /// clap's own message is its first line; the usage block after it is left out.
 fn one_line(e: &clap::Error) -> anyhow::Error {
     let text = e.to_string();

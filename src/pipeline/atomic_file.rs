@@ -10,7 +10,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 /// On failure the temporary file is removed and the old file, if any, is untouched.
 pub fn replace_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
     let tmp = temporary_beside(path);
-    let done = write(&tmp).with_context(|| format!("cannot write {}", tmp.display())).and_then(|()| {
+    let done = write(&tmp).with_context(|| format!("cannot write {}", path.display())).and_then(|()| {
         // fsync reaches the file's pages whichever descriptor wrote them.
         std::fs::File::open(&tmp).and_then(|f| f.sync_all()).with_context(|| format!("cannot flush {} to disk", tmp.display()))?;
         std::fs::rename(&tmp, path).with_context(|| format!("cannot move {} into place", path.display()))

@@ -4,8 +4,8 @@
 //! justifies.
 //!
 //! Coverage feedback: a build made with SanitizerCoverage's inline 8-bit counters
-//! (`scripts/fuzz.sh` sets the flags) calls `__sanitizer_cov_8bit_counters_init` for every
-//! instrumented module; an input that lights a counter bucket never lit before joins the corpus.
+//! (`scripts/fuzz.sh` sets the flags) registers every instrumented module's counters with
+//! `safethrow::fuzz_counters`; an input that lights a counter bucket never lit before joins the corpus.
 //! In a plain build (the test suite's short run) no counters exist and the fuzzer mutates the
 //! seeds blindly.
 use rand::{Rng, SeedableRng};
@@ -71,26 +71,6 @@ fn reset_peak() -> usize {
 
 // ---- coverage counters ----------------------------------------------------------------------
 
-/// The instrumented modules' counter regions, as (start, end) addresses.
-static REGIONS: Mutex<Vec<(usize, usize)>> = Mutex::new(Vec::new());
-
-/// Called by each instrumented module's constructor before main (SanitizerCoverage's contract).
-///
-/// # Safety
-/// `start..stop` is a live counter array owned by the module for the life of the process.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn __sanitizer_cov_8bit_counters_init(start: *mut u8, stop: *mut u8) {
-    if let Ok(mut r) = REGIONS.lock()
-        && start < stop
-    {
-        r.push((start as usize, stop as usize));
-    }
-}
-
-/// Also defined so an instrumented build that asks for PC tables links; unused.
-#[unsafe(no_mangle)]
-pub extern "C" fn __sanitizer_cov_pcs_init(_start: *const usize, _stop: *const usize) {}
-
 /// AFL's hit-count buckets: a counter counts as new coverage when it reaches a new bucket.
 fn bucket(hits: u8) -> u8 {
     match hits {
@@ -114,7 +94,7 @@ struct Coverage {
 
 impl Coverage {
     fn new() -> Self {
-        let regions = REGIONS.lock().map(|r| r.clone()).unwrap_or_default();
+        let regions = safethrow::fuzz_counters::regions();
         let total = regions.iter().map(|(a, b)| b - a).sum();
         Self { seen: vec![0; total], regions }
     }
