@@ -76,6 +76,11 @@ enum Command {
     Config,
 }
 
+/// The command line's definition (subcommands and flags), for checks of the docs against it.
+pub fn definition() -> clap::Command {
+    <Cli as clap::CommandFactory>::command()
+}
+
 /// An error and its causes on one line, as the CLI prints it: a cause whose text the message
 /// before it already holds is left out (an I/O error wrapped by a library repeats its source),
 /// and line breaks inside a message become "; ".
