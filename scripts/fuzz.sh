@@ -3,8 +3,10 @@
 # carries SanitizerCoverage's 8-bit counters, so inputs that reach new code join the corpus
 # (stable Rust: `-C passes=sancov-module`; the harness is tests/fuzz/, see docs/fuzzing.md).
 #   bash scripts/fuzz.sh MINUTES [TARGET,TARGET…] [SEED]
-# Writes the per-parser report to results/fuzz/report.txt (inputs run, corpus, counters reached,
-# findings) and any finding's input under target/fuzz-findings/<target>/; exits non-zero if any.
+# Writes the per-parser report to results/fuzz/report.txt (or $SAFETHROW_FUZZ_REPORT: inputs run,
+# corpus, counters reached, findings), any finding's input under target/fuzz-findings/<target>/
+# and the corpus of a target that found something under target/fuzz-corpus/<target>/; exits
+# non-zero if anything was found.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -18,8 +20,9 @@ export RUSTFLAGS="-C passes=sancov-module -C llvm-args=-sanitizer-coverage-level
 cargo test --release --target "$host" --test fuzz --no-run
 mkdir -p results/fuzz
 export SAFETHROW_FUZZ_SECONDS="$(awk -v m="$minutes" 'BEGIN { print m * 60 }')"
-export SAFETHROW_FUZZ_REPORT="$root/results/fuzz/report.txt"
+export SAFETHROW_FUZZ_REPORT="${SAFETHROW_FUZZ_REPORT:-$root/results/fuzz/report.txt}"
 export SAFETHROW_FUZZ_OUT="$root/target/fuzz-findings"
+export SAFETHROW_FUZZ_CORPUS_OUT="$root/target/fuzz-corpus"
 if [ -n "${2:-}" ]; then export SAFETHROW_FUZZ_TARGETS="$2"; fi
 if [ -n "${3:-}" ]; then export SAFETHROW_FUZZ_SEED="$3"; fi
 cargo test --release --target "$host" --test fuzz -- --nocapture

@@ -236,6 +236,12 @@ impl Default for PfrConfig {
 /// The smallest grid two unpadded 3x3 convolutions accept.
 pub const MIN_GRID: usize = 5;
 
+/// A JSON error's text on one line: a key or value quoted in it keeps its control characters
+/// escaped (a key holding a newline would otherwise break the error line in two).
+pub fn json_error(e: &serde_json::Error) -> String {
+    e.to_string().chars().flat_map(|c| if c.is_control() { c.escape_default().collect::<Vec<_>>() } else { vec![c] }).collect()
+}
+
 impl Config {
     /// Reads a JSON config; missing keys take defaults, unknown keys are errors naming the key.
     pub fn from_file(path: &Path) -> Result<Self> {
@@ -245,7 +251,7 @@ impl Config {
 
     /// `from_file` on text already read from `path` (named in errors).
     pub fn from_text(text: &str, path: &Path) -> Result<Self> {
-        let cfg: Config = serde_json::from_str(text).map_err(|e| anyhow::anyhow!("config {}: {e}", path.display()))?;
+        let cfg: Config = serde_json::from_str(text).map_err(|e| anyhow::anyhow!("config {}: {}", path.display(), json_error(&e)))?;
         cfg.validate().with_context(|| format!("config {}", path.display()))?;
         Ok(cfg)
     }

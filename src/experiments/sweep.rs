@@ -99,7 +99,7 @@ pub struct Cell {
 impl SweepSpec {
     pub fn load(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).with_context(|| format!("cannot read sweep {}", path.display()))?;
-        let spec: SweepSpec = serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("sweep {}: {e}", path.display()))?;
+        let spec: SweepSpec = serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("sweep {}: {}", path.display(), crate::config::json_error(&e)))?;
         spec.validate().with_context(|| format!("sweep {}", path.display()))?;
         Ok(spec)
     }
@@ -292,7 +292,7 @@ pub fn cell_status(spec: &SweepSpec, cell: &Cell, dir: &Path) -> Result<CellStat
         return Ok(CellStatus::Pending);
     }
     let text = std::fs::read_to_string(&record).with_context(|| format!("cannot read {}", record.display()))?;
-    let r: CellRecord = serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{} is corrupt: {e}", record.display()))?;
+    let r: CellRecord = serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{} is corrupt: {}", record.display(), crate::config::json_error(&e)))?;
     ensure!(r.id == cell.id, "{} belongs to cell '{}', not '{}': a foreign folder", record.display(), r.id, cell.id);
     let now = spec.cell_hash(cell)?;
     if r.hash != now {

@@ -33,7 +33,7 @@ pub fn read_run_config(dir: &Path) -> Result<Config> {
     }
     let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read config {}", path.display()))?;
     let mut cfg = Config::from_text(&text, &path)?;
-    let raw: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))?;
+    let raw: serde_json::Value = serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{} is not JSON: {}", path.display(), crate::config::json_error(&e)))?;
     if raw.get("pfr").and_then(|p| p.get("state")).is_none() {
         // Nor had it a pre-tanh penalty (a key of the same change).
         cfg.pfr.state = PfrState::KernelObject;
@@ -136,7 +136,7 @@ pub struct SceneChanges {
 impl Conditions {
     pub fn read(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-        serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+        serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {}", path.display(), crate::config::json_error(&e)))
     }
 
     pub fn apply(&self, cfg: &mut Config) -> Result<()> {

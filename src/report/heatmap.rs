@@ -23,20 +23,21 @@ pub fn write_table1_png(t: &Table1, path: &Path) -> Result<()> {
     let rows = (ALGORITHMS.len() * COUNTS.len()) as i64;
     let mut c = Canvas::new((LEFT + cols * CELL_W + 20) as usize, (TOP + rows * CELL_H + 40) as usize, [255, 255, 255]);
     let ink = [20, 20, 20];
-    c.text(10, 10, "table 1   ours - paper", 2, ink);
-    c.text(10, 28, "blue below the paper  orange above  full colour at 0.3  grey missing", 1, ink);
+    c.text(10, 10, "Table I: ours minus the paper", 2, ink);
+    c.text(10, 28, "rows: algorithm, obstacles K; columns: test object, representation (trained on milk)", 1, ink);
+    c.text(10, 40, "blue: below the paper, orange: above (full colour at ±0.3), grey: missing", 1, ink);
     for (j, object) in OBJECTS.iter().enumerate() {
         for (r, repr) in REPRS.iter().enumerate() {
             let x = LEFT + (j * REPRS.len() + r) as i64 * CELL_W + 4;
             c.text(x, TOP - 34, &object.replace('_', " "), 1, ink);
-            c.text(x, TOP - 20, repr, 2, ink);
+            c.text(x, TOP - 20, &repr.to_uppercase(), 2, ink);
         }
     }
     for (a, algo) in ALGORITHMS.iter().enumerate() {
         for (i, k) in COUNTS.iter().enumerate() {
             let row = (a * COUNTS.len() + i) as i64;
             let y = TOP + row * CELL_H;
-            c.text(8, y + 8, &format!("{algo} k{k}"), 2, ink);
+            c.text(8, y + 8, &format!("{} K={k}", algo.to_uppercase()), 2, ink);
             for (j, object) in OBJECTS.iter().enumerate() {
                 for (r, repr) in REPRS.iter().enumerate() {
                     let x = LEFT + (j * REPRS.len() + r) as i64 * CELL_W;

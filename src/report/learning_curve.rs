@@ -7,7 +7,7 @@ use std::path::Path;
 
 const W: usize = 900;
 const H: usize = 520;
-const LEFT: f64 = 70.0;
+const LEFT: f64 = 92.0;
 const RIGHT: f64 = 30.0;
 const TOP: f64 = 64.0;
 const BOTTOM: f64 = 60.0;
@@ -31,18 +31,19 @@ pub struct Axes {
 }
 
 impl Axes {
-    pub fn new(max_step: f64, title: &str) -> Self {
-        Self::with_x_label(max_step, title, "env steps")
+    /// Axes over environment steps, y from 0 to 1 under `y_label`.
+    pub fn new(max_step: f64, title: &str, y_label: &str) -> Self {
+        Self::with_x_label(max_step, title, "environment steps", y_label)
     }
 
     /// Axes whose x runs 0..max_step under `x_label` (a share when max_step is 1, in quarters).
-    pub fn with_x_label(max_step: f64, title: &str, x_label: &str) -> Self {
-        Self::framed((0.0, max_step), 0.0, title, x_label)
+    pub fn with_x_label(max_step: f64, title: &str, x_label: &str, y_label: &str) -> Self {
+        Self::framed((0.0, max_step), 0.0, title, x_label, y_label)
     }
 
     /// Axes whose x runs over `x` (from 0 to 1 in quarters when the top is at most 1) and whose
-    /// y runs from `min_y` to 1 in quarters.
-    pub fn framed(x: (f64, f64), min_y: f64, title: &str, x_label: &str) -> Self {
+    /// y runs from `min_y` to 1 in quarters; the title on top, each axis with its label.
+    pub fn framed(x: (f64, f64), min_y: f64, title: &str, x_label: &str, y_label: &str) -> Self {
         let mut c = Canvas::new(W, H, [255, 255, 255]);
         let (pw, ph) = (W as f64 - LEFT - RIGHT, H as f64 - TOP - BOTTOM);
         let max_step = if x.1 <= 1.0 { 1.0 } else { x.1 };
@@ -65,6 +66,7 @@ impl Axes {
         c.line((LEFT, TOP), (LEFT, TOP + ph), 2, INK);
         c.line((LEFT, TOP + ph), (LEFT + pw, TOP + ph), 2, INK);
         c.text(LEFT as i64 + pw as i64 / 2 - Canvas::text_width(x_label, 2) / 2, H as i64 - 24, x_label, 2, INK);
+        c.text_up(10, (TOP + ph / 2.0) as i64 + Canvas::text_width(y_label, 2) / 2, y_label, 2, INK);
         c.text(LEFT as i64, 8, title, 2, INK);
         Axes { canvas: c, ..a }
     }
@@ -111,7 +113,7 @@ pub fn plot_learning_curve(progress: &[ProgressRow], eval: &[EvalRow], title: &s
         bail!("nothing to plot: the run has no progress or evaluation rows yet");
     }
     let max_step = progress.iter().map(|r| r.step).chain(eval.iter().map(|r| r.step)).max().unwrap_or(1).max(1) as f64;
-    let mut a = Axes::new(max_step, title);
+    let mut a = Axes::new(max_step, title, "success rate, mean reward");
     a.curve(&progress.iter().map(|r| (r.step as f64, r.mean_reward)).collect::<Vec<_>>(), 2, REWARD);
     a.curve(&progress.iter().map(|r| (r.step as f64, r.success_rate)).collect::<Vec<_>>(), 2, TRAIN);
     a.curve(&eval.iter().map(|r| (r.step as f64, r.success_rate)).collect::<Vec<_>>(), 2, EVAL);
@@ -121,7 +123,7 @@ pub fn plot_learning_curve(progress: &[ProgressRow], eval: &[EvalRow], title: &s
         a.canvas.line((x, lo), (x, hi), 2, EVAL);
         a.canvas.fill_rect(x as i64 - 3, mid - 3, x as i64 + 3, mid + 3, EVAL);
     }
-    a.legend(&[("train success", TRAIN), ("eval success 95 ci", EVAL), ("mean reward", REWARD)]);
+    a.legend(&[("training success", TRAIN), ("evaluation success (95% CI)", EVAL), ("mean reward", REWARD)]);
     a.canvas.save_png(path)
 }
 
@@ -142,7 +144,7 @@ pub fn plot_seed_band(seeds: &[Vec<EvalRow>], title: &str, path: &Path) -> Resul
             (s as f64, mean, v.iter().cloned().fold(f64::INFINITY, f64::min), v.iter().cloned().fold(f64::NEG_INFINITY, f64::max))
         })
         .collect();
-    let mut a = Axes::new(band.last().map_or(1.0, |b| b.0), title);
+    let mut a = Axes::new(band.last().map_or(1.0, |b| b.0), title, "validation success rate");
     // The band: a vertical stroke per pixel column, interpolated between evaluation steps.
     for w in band.windows(2) {
         let (x0, x1) = (a.x(w[0].0), a.x(w[1].0));
@@ -162,7 +164,7 @@ pub fn plot_seed_band(seeds: &[Vec<EvalRow>], title: &str, path: &Path) -> Resul
 /// Validation success against environment steps, one named curve per run.
 pub fn plot_validation_curves(curves: &[(String, Vec<(f64, f64)>)], title: &str, path: &Path) -> Result<()> {
     let max_step = curves.iter().flat_map(|(_, pts)| pts.iter().map(|p| p.0)).fold(1.0, f64::max);
-    let mut axes = Axes::new(max_step, title);
+    let mut axes = Axes::new(max_step, title, "validation success rate");
     axes.named_curves(curves);
     axes.canvas.save_png(path)
 }
@@ -183,7 +185,7 @@ mod seed_band_tests {
 
     #[test]
     fn framed_axes_map_their_ranges_onto_the_plot_area() {
-        let a = Axes::framed((10.0, 30.0), 0.5, "t", "grid side M");
+        let a = Axes::framed((10.0, 30.0), 0.5, "t", "grid side M", "y");
         let (left, right, top, bottom) = (a.x(10.0), a.x(30.0), a.y(1.0), a.y(0.5));
         assert!((left - LEFT).abs() < 1e-9 && (right - left - a.pw).abs() < 1e-9, "{left} {right}");
         assert!((a.x(20.0) - (left + right) / 2.0).abs() < 1e-9);
@@ -191,7 +193,7 @@ mod seed_band_tests {
         assert!((a.y(0.75) - (top + bottom) / 2.0).abs() < 1e-9);
         // Below the range clamps to the floor; the default frame still starts at 0.
         assert_eq!(a.y(0.2), bottom);
-        let d = Axes::with_x_label(4.0, "t", "x");
+        let d = Axes::with_x_label(4.0, "t", "x", "y");
         assert!((d.x(0.0) - LEFT).abs() < 1e-9 && (d.y(0.0) - TOP - d.ph).abs() < 1e-9);
     }
 

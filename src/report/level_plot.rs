@@ -50,7 +50,7 @@ pub fn plot_series(series: &BTreeMap<String, Vec<LevelRow>>, title: &str, x_labe
     let lowest = rows().map(|r| r.ci95_lo.min(r.success)).fold(1.0, f64::min);
     // A margin keeps the end points' whiskers off the frame (none below a level of 0).
     let pad = 0.05 * (max_level - min_level);
-    let mut axes = Axes::framed(((min_level - pad).max(0.0), max_level + pad), (lowest * 4.0).floor() / 4.0, title, x_label);
+    let mut axes = Axes::framed(((min_level - pad).max(0.0), max_level + pad), (lowest * 4.0).floor() / 4.0, title, x_label, "success rate (95% CI)");
     for (i, rows) in series.values().enumerate() {
         let colour = COLOURS[i % COLOURS.len()];
         let pts: Vec<(f64, f64)> = rows.iter().map(|r| (r.level, r.success)).collect();

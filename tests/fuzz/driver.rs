@@ -365,6 +365,8 @@ pub struct Report {
     pub reached: usize,
     pub findings: Vec<(Finding, Vec<u8>)>,
     pub seconds: f64,
+    /// The inputs kept for new coverage (the seeds first).
+    pub inputs: Vec<Vec<u8>>,
 }
 
 impl Report {
@@ -431,6 +433,7 @@ pub fn campaign(target: &str, parse: &dyn Fn(&[u8]) -> anyhow::Result<()>, seeds
         target: target.to_string(),
         executions,
         corpus: corpus.len(),
+        inputs: corpus,
         counters: cov.counters(),
         reached: cov.reached(),
         findings,

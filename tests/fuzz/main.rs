@@ -4,7 +4,9 @@
 //! committed regressions; `scripts/fuzz.sh MINUTES` runs the same campaigns long on a build with
 //! coverage counters. Environment: SAFETHROW_FUZZ_SECONDS (per target), SAFETHROW_FUZZ_TARGETS
 //! (comma-separated names), SAFETHROW_FUZZ_SEED, SAFETHROW_FUZZ_OUT (where findings are written,
-//! default target/fuzz-findings), SAFETHROW_FUZZ_REPORT (a file the per-target lines go to).
+//! default target/fuzz-findings), SAFETHROW_FUZZ_REPORT (a file the per-target lines go to),
+//! SAFETHROW_FUZZ_CORPUS_OUT (where a target that found something leaves its corpus, to be
+//! committed under tests/fuzz/corpus/<target>/, which later campaigns start from).
 mod driver;
 mod targets;
 
@@ -52,6 +54,13 @@ fn every_parser_ends_in_a_value_or_a_one_line_error() {
         let report = campaign(t.name, &*t.parse, t.seeds, Duration::from_secs_f64(seconds), limits, seed);
         println!("{}", report.line());
         lines.push(report.line());
+        if let (Ok(dir), false) = (std::env::var("SAFETHROW_FUZZ_CORPUS_OUT"), report.findings.is_empty()) {
+            let dir = Path::new(&dir).join(t.name);
+            std::fs::create_dir_all(&dir).unwrap();
+            for (i, input) in report.inputs.iter().enumerate() {
+                std::fs::write(dir.join(format!("{i:05}")), input).unwrap();
+            }
+        }
         for (i, (f, input)) in report.findings.iter().enumerate() {
             std::fs::create_dir_all(findings_dir.join(t.name)).unwrap();
             let path = findings_dir.join(t.name).join(format!("{}-{i}.bin", f.kind()));

@@ -82,7 +82,20 @@ const SEED_RUNS: [&str; 4] = [
     "results/runs/sac_pfr15_milk_mixed",
 ];
 
+/// Every target, its seeds joined by the committed corpus of earlier campaigns
+/// (tests/fuzz/corpus/<target>/).
 pub fn all(scratch: &Path) -> Vec<Target> {
+    let mut targets = targets(scratch);
+    for t in &mut targets {
+        let dir = Path::new("tests/fuzz/corpus").join(t.name);
+        let mut kept: Vec<PathBuf> = std::fs::read_dir(&dir).map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect()).unwrap_or_default();
+        kept.sort();
+        t.seeds.extend(kept.iter().filter_map(|p| std::fs::read(p).ok()));
+    }
+    targets
+}
+
+fn targets(scratch: &Path) -> Vec<Target> {
     let s = scratch.to_path_buf();
     let mut out = Vec::new();
 
