@@ -517,6 +517,9 @@ pub struct CollectRow {
     pub ci95_hi: f64,
     pub collision_rate: f64,
     pub mean_reward: f64,
+    /// The share of test throws with an action component at the box's edge (empty for cells
+    /// evaluated before the column).
+    pub at_edge: Option<f64>,
     pub train_wall_s: f64,
     /// First step whose validation success reached 90 % of the last validation success.
     pub steps_to_90pct_of_final: Option<u64>,
@@ -605,6 +608,7 @@ pub fn collect(spec: &SweepSpec, paper: &BTreeMap<(String, usize, String, String
                 ci95_hi: g.ci95[1],
                 collision_rate: g.collision_rate,
                 mean_reward: g.mean_reward,
+                at_edge: g.at_edge,
                 train_wall_s: progress.last().map_or(f64::NAN, |p| p.wall_s),
                 steps_to_90pct_of_final: first_reaching(0.9 * last),
                 paper_success: paper.get(&(cell.algo.name().to_string(), g.obstacles, object.name().to_string(), repr.to_string())).copied(),

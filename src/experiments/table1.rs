@@ -29,6 +29,9 @@ pub struct CollectedRow {
     pub cell: Option<String>,
     #[serde(default)]
     pub policy: Option<String>,
+    /// The share of the cell's test throws at the action box's edge (empty before the column).
+    #[serde(default)]
+    pub at_edge: Option<f64>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -72,6 +75,9 @@ pub struct Table1 {
     pub oracle: BTreeMap<usize, f64>,
     /// Per representation and policy ("best", "final"): how many cells evaluated it.
     pub policies: BTreeMap<(String, String), usize>,
+    /// Per (algorithm, representation): the largest share of one cell's test throws at the
+    /// action box's edge, over the rows that report it (a saturated actor shows here).
+    pub at_edge: BTreeMap<(String, String), f64>,
 }
 
 pub fn read_collected(path: &Path) -> Result<Vec<CollectedRow>> {
@@ -91,7 +97,12 @@ pub fn build(rows: &[CollectedRow], paper: &BTreeMap<(String, usize, String, Str
     let mut by_key: BTreeMap<(String, usize, String, String), Vec<f64>> = BTreeMap::new();
     let mut steps: BTreeMap<String, Vec<u64>> = BTreeMap::new();
     let mut cells: BTreeMap<(String, String), std::collections::BTreeSet<String>> = BTreeMap::new();
+    let mut at_edge: BTreeMap<(String, String), f64> = BTreeMap::new();
     for (i, r) in rows.iter().enumerate() {
+        if let Some(e) = r.at_edge.filter(|e| e.is_finite()) {
+            let m = at_edge.entry((r.algorithm.clone(), r.representation.clone())).or_insert(0.0);
+            *m = m.max(e);
+        }
         let policy = r.policy.clone().unwrap_or_else(|| "final".to_string());
         cells.entry((r.representation.clone(), policy)).or_default().insert(r.cell.clone().unwrap_or_else(|| format!("row {i}")));
         by_key.entry((r.algorithm.clone(), r.obstacles, r.object.clone(), r.representation.clone())).or_default().push(r.success_rate);
@@ -118,7 +129,7 @@ pub fn build(rows: &[CollectedRow], paper: &BTreeMap<(String, usize, String, Str
         }
     }
     let policies = cells.into_iter().map(|(k, v)| (k, v.len())).collect();
-    Table1 { entries, steps, kernel: BTreeMap::new(), oracle: BTreeMap::new(), policies }
+    Table1 { entries, steps, kernel: BTreeMap::new(), oracle: BTreeMap::new(), policies, at_edge }
 }
 
 /// The kernel's milk success per count from `safethrow baseline`'s summary.csv.
@@ -217,6 +228,10 @@ pub fn markdown(t: &Table1) -> String {
     if !policies.is_empty() {
         let _ = writeln!(s, "Policies evaluated: {}.", policies.join("; "));
     }
+    if !t.at_edge.is_empty() {
+        let edge: Vec<String> = t.at_edge.iter().map(|((a, r), v)| format!("{}-{} {v:.3}", a.to_uppercase(), r.to_uppercase())).collect();
+        let _ = writeln!(s, "Largest share of one cell's test throws with an action component at the box's edge (|a| ≥ 0.999; cells evaluated since the column exists): {}.", edge.join(", "));
+    }
     s
 }
 
@@ -248,7 +263,17 @@ mod tests {
     use super::*;
 
     fn row(algo: &str, repr: &str, object: &str, k: usize, s: f64) -> CollectedRow {
-        CollectedRow { algorithm: algo.into(), representation: repr.into(), object: object.into(), obstacles: k, steps: 30_000, success_rate: s, cell: Some(format!("{algo}-{repr}-{k}")), policy: Some("best".into()) }
+        CollectedRow { algorithm: algo.into(), representation: repr.into(), object: object.into(), obstacles: k, steps: 30_000, success_rate: s, cell: Some(format!("{algo}-{repr}-{k}")), policy: Some("best".into()), at_edge: None }
+    }
+
+    #[test]
+    fn the_largest_edge_share_per_configuration_is_reported() {
+        let mut rows = vec![row("td3", "pfr", "milk", 0, 0.9), row("td3", "pfr", "milk", 3, 0.8), row("sac", "epr", "milk", 0, 1.0)];
+        rows[0].at_edge = Some(0.01);
+        rows[1].at_edge = Some(0.30);
+        let md = markdown(&build(&rows, &BTreeMap::new()));
+        assert!(md.contains("(|a| ≥ 0.999; cells evaluated since the column exists): TD3-PFR 0.300."), "{md}");
+        assert!(!markdown(&build(&rows[2..], &BTreeMap::new())).contains("box's edge"), "no line without the column");
     }
 
     #[test]

@@ -105,6 +105,9 @@ pub struct GridCell {
     pub ci95: [f64; 2],
     pub collision_rate: f64,
     pub mean_reward: f64,
+    /// The share of throws with an action component at the box's edge (|a| ≥ 0.999): a
+    /// saturated actor shows here. None in grid CSVs written before the column.
+    pub at_edge: Option<f64>,
     /// Failed throws per cause (short, long, hit an obstacle in flight, …).
     pub failures: std::collections::BTreeMap<&'static str, usize>,
     /// Every throw behind the rates (not in the grid CSV; `eval --episodes-csv` writes them).
@@ -213,6 +216,7 @@ pub fn evaluate_grid(
             ci95: e.ci95,
             collision_rate: e.collision_rate,
             mean_reward: e.mean_reward,
+            at_edge: Some(e.at_edge),
             failures: e.failures,
             throws,
         });
@@ -231,6 +235,8 @@ struct GridCsvRow {
     ci95_hi: f64,
     collision_rate: f64,
     mean_reward: f64,
+    #[serde(default)]
+    at_edge: Option<f64>,
 }
 
 /// Reads a grid CSV written by `write_grid_csv`, its failure counts included (files from before
@@ -262,6 +268,7 @@ pub fn read_grid_csv(path: &Path) -> Result<Vec<GridCell>> {
                 ci95: [g.ci95_lo, g.ci95_hi],
                 collision_rate: g.collision_rate,
                 mean_reward: g.mean_reward,
+                at_edge: g.at_edge,
                 failures,
                 throws: Vec::new(),
             })
@@ -296,7 +303,7 @@ pub fn write_grid_csv(path: &Path, cells: &[GridCell]) -> Result<()> {
         let mut w = csv::Writer::from_path(tmp)?;
         // Then one column per failure cause: how many of the cell's throws failed that way.
         let causes = crate::task::failure::Failure::ALL.map(|f| f.name());
-        let mut header: Vec<String> = ["object", "obstacles", "episodes", "success_rate", "ci95_lo", "ci95_hi", "collision_rate", "mean_reward"].map(String::from).to_vec();
+        let mut header: Vec<String> = ["object", "obstacles", "episodes", "success_rate", "ci95_lo", "ci95_hi", "collision_rate", "mean_reward", "at_edge"].map(String::from).to_vec();
         header.extend(causes.iter().map(|c| format!("failed_{c}")));
         w.write_record(&header)?;
         for c in cells {
@@ -309,6 +316,7 @@ pub fn write_grid_csv(path: &Path, cells: &[GridCell]) -> Result<()> {
                 format!("{:.4}", c.ci95[1]),
                 format!("{:.4}", c.collision_rate),
                 format!("{:.4}", c.mean_reward),
+                c.at_edge.map_or(String::new(), |v| format!("{v:.4}")),
             ];
             rec.extend(causes.iter().map(|k| c.failures.get(k).map_or(String::new(), |n| n.to_string())));
             w.write_record(&rec)?;
