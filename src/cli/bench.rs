@@ -36,7 +36,7 @@ fn learner_setup(mut cfg: Config, args: &LearnerArgs) -> Result<(Config, crate::
     if !(args.seconds > 0.0) {
         bail!("--seconds must be positive");
     }
-    let threads = args.threads.unwrap_or_else(crate::experiments::parallel::default_workers).max(1);
+    let threads = args.threads.unwrap_or_else(crate::pipeline::parallel::default_workers).max(1);
     // SAFETY: set before any other thread of this process exists.
     unsafe { crate::learning::blas::set_learner_threads(threads) };
     let obstacles = crate::pipeline::settings::Obstacles::Fixed(args.obstacles);
@@ -153,7 +153,7 @@ pub fn run(cfg: Config, what: What) -> Result<()> {
             if scenes == 0 || obstacles == 0 {
                 bail!("--scenes and --obstacles must be at least 1");
             }
-            let workers = workers.unwrap_or_else(crate::experiments::parallel::default_workers);
+            let workers = workers.unwrap_or_else(crate::pipeline::parallel::default_workers);
             let r = crate::experiments::arcs::arc_study(&cfg, object.parse()?, obstacles, scenes, seed, workers)?;
             if json {
                 return print_json(&r);
@@ -222,7 +222,7 @@ pub fn run(cfg: Config, what: What) -> Result<()> {
             cfg.learner.algo = algo;
             cfg.pfr.grid = grid;
             cfg.validate()?;
-            let threads = threads.unwrap_or_else(crate::experiments::parallel::default_workers).max(1);
+            let threads = threads.unwrap_or_else(crate::pipeline::parallel::default_workers).max(1);
             // SAFETY: set before any other thread of this process exists.
             unsafe { crate::learning::blas::set_learner_threads(threads) };
             let (rows, r) = crate::experiments::bench_precision::compare_precisions(&cfg, repr, obstacles, crate::task::objects::ObjectKind::Milk, updates, transitions, seed)?;
@@ -334,8 +334,8 @@ fn drop(cfg: &Config, objects: &str, episodes: usize, seed: u64, all: bool, json
             basket_max_time_to_rest: drops.iter().filter(basket).filter(|d| d.ended_in_basket).map(|d| d.stats.time_to_rest).fold(0.0, |a, b| if b.is_nan() { f64::INFINITY } else { a.max(b) }),
             basket_bounced_out: drops.iter().filter(basket).filter(|d| !d.ended_in_basket).count(),
             rebound_range_stated: rebound_range(object),
-            rebound_min_p10_p50_p90_max: crate::experiments::stats::percentiles(&rebounds, [0.0, 0.1, 0.5, 0.9, 1.0]),
-            rebound_eccentric_min_p50_max: crate::experiments::stats::percentiles(&eccentric, [0.0, 0.5, 1.0]),
+            rebound_min_p10_p50_p90_max: crate::pipeline::stats::percentiles(&rebounds, [0.0, 0.1, 0.5, 0.9, 1.0]),
+            rebound_eccentric_min_p50_max: crate::pipeline::stats::percentiles(&eccentric, [0.0, 0.5, 1.0]),
             max_rolled: fold(&|d| d.stats.rolled),
             failures: drops
                 .iter()

@@ -1,7 +1,7 @@
 use super::{print_json, say};
 use crate::config::Config;
 use crate::experiments::oracle::{OracleResult, OracleSettings, solve};
-use crate::experiments::parallel::{default_workers, map_with_envs};
+use crate::pipeline::parallel::{default_workers, map_with_envs};
 use crate::task::objects::ObjectKind;
 use anyhow::{Result, bail};
 use serde::Serialize;

@@ -4,8 +4,8 @@
 //! the same scene without obstacles, and the contact is located as a fraction of that
 //! obstacle-free arc's horizontal length (release → first touch). The paper's first failure mode,
 //! "shallow parabolic arcs" clipping obstacles on the way, shows as contacts early in the arc.
-use super::parallel::map_with_envs;
-use super::stats::percentiles;
+use crate::pipeline::parallel::map_with_envs;
+use crate::pipeline::stats::percentiles;
 use crate::config::Config;
 use crate::task::env::ThrowEnv;
 use crate::task::objects::ObjectKind;

@@ -1,7 +1,7 @@
 //! The baseline survey (the README's main job): the demonstration kernel (a = 0), unmodulated,
 //! thrown at fresh random scenes for every object and obstacle count. It shows what the learners
 //! have to beat: a fixed throw lands only when the basket happens to be where it aims.
-use super::parallel::map_with_envs;
+use crate::pipeline::parallel::map_with_envs;
 use crate::config::Config;
 use crate::task::objects::ObjectKind;
 use anyhow::Result;
@@ -40,7 +40,7 @@ pub fn survey(cfg: &Config, objects: &[ObjectKind], counts: &[usize], episodes: 
             let chunk = &outcomes[c * episodes..(c + 1) * episodes];
             let n = chunk.len() as f64;
             let rate = |f: &dyn Fn(&crate::task::outcome::ThrowOutcome) -> bool| chunk.iter().filter(|o| f(o)).count() as f64 / n;
-            let [lo, hi] = super::stats::wilson95(chunk.iter().filter(|o| o.success).count(), chunk.len());
+            let [lo, hi] = crate::pipeline::stats::wilson95(chunk.iter().filter(|o| o.success).count(), chunk.len());
             BaselineCell {
                 success_ci95_low: lo,
                 success_ci95_high: hi,

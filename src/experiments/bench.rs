@@ -1,7 +1,7 @@
 //! `safethrow bench env`: throws per second. Workload (by default): milk, 3 obstacles, a fresh
 //! random scene and a uniform random action in the box for every throw. Each worker owns its
 //! environment. It also reports what those random throws did.
-use super::parallel::on_workers;
+use crate::pipeline::parallel::on_workers;
 use crate::config::Config;
 use crate::task::env::ThrowEnv;
 use crate::task::objects::ObjectKind;

@@ -5,7 +5,7 @@
 //! peak penetration at most one timestep's travel at that impact's speed, resting penetration
 //! at most 2 mm, never through a surface, at rest within 1.5 s of landing in the basket, and a
 //! rebound ratio inside the range stated for the object's material (`mjcf/README.md`).
-use super::stats::percentiles;
+use crate::pipeline::stats::percentiles;
 use crate::config::Config;
 use crate::sim::Simulator;
 use crate::task::env::{ThrowEnv, finger_closed};

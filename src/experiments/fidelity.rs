@@ -36,7 +36,7 @@ pub fn compare_timesteps(cfg: &Config, reference_timestep: f64, throws: usize, s
         agree += (x.landed == y.landed) as usize;
         diffs.push((x.landing[0] - y.landing[0]).hypot(x.landing[1] - y.landing[1]));
     }
-    let [median, p90] = super::stats::percentiles(&diffs, [0.5, 0.9]);
+    let [median, p90] = crate::pipeline::stats::percentiles(&diffs, [0.5, 0.9]);
     Ok(FidelityReport {
         timestep: cfg.sim.timestep,
         reference_timestep,

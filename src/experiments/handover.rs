@@ -4,7 +4,7 @@
 //! on validation scenes for a stated recall of the throws that would succeed, and applied to test
 //! scenes; the CEM oracle says, scene by scene, whether any safe throw existed.
 use super::oracle::{OracleSettings, solve};
-use super::parallel::map_with_envs;
+use crate::pipeline::parallel::map_with_envs;
 use crate::pipeline::evaluate::Episode;
 use crate::pipeline::best_policy::PolicyChoice;
 use crate::pipeline::run_dir::{Conditions, evaluate_grid, read_run_config};

@@ -19,19 +19,13 @@
 //! as a candle node of its own (the `CustomOp3` below) it serves only the tests, which check the
 //! passes against candle's conv2d through autograd.
 use super::blas::{self, Bf16Kernel, DirectConv, Operand, ProductShape, to_bf16, to_bf16_into};
+pub use super::conv_direct::{K, out_side};
 use super::conv_direct::{self, Geometry};
 use super::inplace::{candle_err, with_data};
 use super::param_grads::{self, LayerGrads};
 use super::{scratch, wide};
 use candle_core::Tensor;
 use std::ops::Range;
-
-pub const K: usize = 3;
-
-/// Output side of one valid 3×3 convolution.
-pub fn out_side(side: usize) -> usize {
-    side + 1 - K
-}
 
 /// Column values per block of images: 128 K floats (512 KB) stay in a Zen 4 or recent Intel L2.
 const BLOCK_FLOATS: usize = 128 * 1024;

@@ -11,7 +11,14 @@
 //! 16 channels for dW. Every pixel of a tile has its own patch pointer, so tiles run across
 //! rows and images. Sums run in a fixed order, so results do not depend on threads.
 //! Column order as `conv`: k = (ky·3 + kx)·C + c.
-use super::conv::{K, out_side};
+
+/// The kernel side of every convolution here (3×3, stride 1, no padding).
+pub const K: usize = 3;
+
+/// Output side of one valid 3×3 convolution.
+pub fn out_side(side: usize) -> usize {
+    side + 1 - K
+}
 
 /// A valid 3×3 convolution of [h, w, c] images into o channels.
 #[derive(Debug, Clone, Copy)]

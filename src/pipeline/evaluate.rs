@@ -1,8 +1,8 @@
 //! Deterministic evaluation of a policy on held-out scenes: episode j throws at the scene drawn
 //! from `seed + j`, across threads each owning a task; results do not depend on the thread count.
 use super::task::{StepResult, Task};
-use crate::experiments::parallel::map_with_state;
-use crate::experiments::stats::wilson95;
+use crate::pipeline::parallel::map_with_state;
+use crate::pipeline::stats::wilson95;
 use crate::learning::policy::{Critic, Policy};
 use anyhow::Result;
 use crate::task::failure::Failure;

@@ -3,7 +3,7 @@
 //! checkpointed run stood.
 use super::atomic_file::replace_atomically;
 use super::evaluate::EvalSummary;
-use crate::report::tensorboard::EventWriter;
+use crate::pipeline::tensorboard::EventWriter;
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 use std::fs::{File, OpenOptions};

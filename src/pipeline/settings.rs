@@ -141,12 +141,12 @@ impl TrainConfig {
         if self.workers > 0 {
             return self.workers;
         }
-        crate::experiments::parallel::default_workers().saturating_sub(self.learner_threads).max(1)
+        crate::pipeline::parallel::default_workers().saturating_sub(self.learner_threads).max(1)
     }
 
     /// Refuses a thread plan larger than the machine unless asked to oversubscribe.
     pub fn check_thread_budget(&self) -> Result<()> {
-        let cores = crate::experiments::parallel::default_workers();
+        let cores = crate::pipeline::parallel::default_workers();
         let want = if self.sync { 1 } else { self.resolved_workers() + self.learner_threads };
         if want > cores && !self.oversubscribe {
             bail!(

@@ -6,4 +6,3 @@ pub mod learning_curve;
 pub mod level_plot;
 pub mod pfr_png;
 pub mod roc_plot;
-pub mod tensorboard;

@@ -4,7 +4,7 @@
 //! amount of arithmetic, scaled by the ratio of the two updates' FLOPs: a PFR run is bound by its
 //! learner, and its update time follows its products (`bench floor`). The scaled rate is capped at
 //! the EPR rate, where the simulator and fixed costs bind. With nothing measured, the defaults.
-use super::sweep::{Cell, SweepSpec};
+use super::spec::{Cell, SweepSpec};
 use crate::experiments::bench_floor::products_of_one_update;
 use crate::learning::hyper::Algo;
 use crate::pipeline::run_log::{PROGRESS, ProgressRow, read_csv};
