@@ -10,10 +10,13 @@ use safethrow::pipeline::task::input_spec;
 use safethrow::pipeline::trainer::{CHECKPOINT, Trainer};
 use std::path::{Path, PathBuf};
 
+/// One input through a parser: a value (dropped) or an error.
+pub type Parse = Box<dyn Fn(&[u8]) -> Result<()>>;
+
 pub struct Target {
     pub name: &'static str,
     pub seeds: Vec<Vec<u8>>,
-    pub parse: Box<dyn Fn(&[u8]) -> Result<()>>,
+    pub parse: Parse,
 }
 
 /// The files under `dir` (not recursive) whose name ends with `suffix`, sorted.
