@@ -84,9 +84,10 @@ impl Drop for SmallDisk {
     }
 }
 
-/// Tiny SAC-EPR networks, checkpoints every 70 steps, no evaluation until the end.
+/// Tiny SAC-EPR networks, checkpoints every 70 steps, no evaluation until the end (one thread
+/// in order, for the sweep: its cells must match an uninterrupted sweep's bit for bit).
 fn tiny_config(path: &Path) {
-    std::fs::write(path, r#"{"learner": {"hidden": [32, 32], "batch_size": 32}, "train": {"eval_episodes": 10, "eval_every": 0, "checkpoint_every": 70, "log_every": 50}}"#).unwrap();
+    std::fs::write(path, r#"{"learner": {"hidden": [32, 32], "batch_size": 32}, "train": {"eval_episodes": 10, "eval_every": 0, "checkpoint_every": 70, "log_every": 50, "sync": true}}"#).unwrap();
 }
 
 fn actor(dir: &Path) -> Vec<(String, Vec<f32>)> {
@@ -158,6 +159,13 @@ fn a_full_disk_stops_a_sweep_with_the_path_and_the_sweep_finishes_once_space_is_
     });
     let sweep = disk.dir.with_extension("sweep.json");
     std::fs::write(&sweep, spec.to_string()).unwrap();
+    // The same sweep, uninterrupted, off the small disk: what the resumed one must end as.
+    let reference_out = disk.dir.with_extension("reference");
+    let mut reference = spec.clone();
+    reference["out"] = serde_json::json!(reference_out);
+    let reference_sweep = disk.dir.with_extension("reference.json");
+    std::fs::write(&reference_sweep, reference.to_string()).unwrap();
+    ok(&["sweep", "run", reference_sweep.to_str().unwrap()]);
     let s = sweep.to_str().unwrap();
     // The first cell trains; then the disk fills, leaving too little for the second's checkpoint.
     ok(&["sweep", "run", s, "--cells", "sac-epr-k0-milk-s0"]);
@@ -173,6 +181,11 @@ fn a_full_disk_stops_a_sweep_with_the_path_and_the_sweep_finishes_once_space_is_
     let plan = safethrow(&["sweep", "plan", s]);
     let plan = String::from_utf8_lossy(&plan.stdout);
     assert_eq!(plan.matches(" done").count(), 2, "both cells done: {plan}");
-    std::fs::remove_file(&base).ok();
-    std::fs::remove_file(&sweep).ok();
+    for cell in ["sac-epr-k0-milk-s0", "sac-epr-k0-milk-s1"] {
+        assert!(actor(&disk.dir.join("out").join(cell)) == actor(&reference_out.join(cell)), "{cell} differs from the uninterrupted sweep's");
+    }
+    std::fs::remove_dir_all(&reference_out).ok();
+    for f in [&base, &sweep, &reference_sweep] {
+        std::fs::remove_file(f).ok();
+    }
 }
