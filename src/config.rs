@@ -4,7 +4,7 @@ use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-pub use crate::learning::hyper::LearnerConfig;
+pub use crate::learning::hyperparams::LearnerConfig;
 pub use crate::pipeline::settings::TrainConfig;
 pub use crate::task::demo::DemoFormat;
 

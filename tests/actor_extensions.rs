@@ -2,7 +2,7 @@
 //! deterministic actor's pre-tanh output, and the actor reading the critic's encoder.
 use safethrow::learning::agent::Agent;
 use safethrow::learning::buffer::{Batch, ReplayBuffer, Transition};
-use safethrow::learning::hyper::{Algo, LearnerConfig};
+use safethrow::learning::hyperparams::{Algo, LearnerConfig};
 use safethrow::learning::nets::InputSpec;
 
 const ACT: usize = 2;

@@ -4,7 +4,7 @@
 //! only.
 use safethrow::config::Config;
 use safethrow::learning::nets::InputSpec;
-use safethrow::pipeline::task::{QuadraticBandit, StepResult, Task};
+use safethrow::pipeline::learner_task::{QuadraticBandit, StepResult, Task};
 use safethrow::pipeline::trainer::Trainer;
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -2,10 +2,10 @@
 use safethrow::config::Config;
 use safethrow::learning::agent::Agent;
 use safethrow::learning::buffer::{ReplayBuffer, Transition};
-use safethrow::learning::hyper::{Algo, LearnerConfig};
+use safethrow::learning::hyperparams::{Algo, LearnerConfig};
 use safethrow::learning::nets::InputSpec;
 use safethrow::learning::params::polyak;
-use safethrow::pipeline::task::{QuadraticBandit, Task};
+use safethrow::pipeline::learner_task::{QuadraticBandit, Task};
 use safethrow::pipeline::trainer::Trainer;
 use std::sync::atomic::AtomicBool;
 

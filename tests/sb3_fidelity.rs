@@ -10,7 +10,7 @@
 use candle_core::{DType, Device, Tensor};
 use safethrow::learning::agent::Agent;
 use safethrow::learning::buffer::Batch;
-use safethrow::learning::hyper::{Algo, LearnerConfig};
+use safethrow::learning::hyperparams::{Algo, LearnerConfig};
 use safethrow::learning::nets::InputSpec;
 use std::collections::HashMap;
 

@@ -3,9 +3,9 @@
 //! invalid throws owe no update, are never stored and stay out of the training statistics, in
 //! the pool and in the one-thread loop alike. One run, through the CLI, makes MuJoCo warn for real.
 use safethrow::config::Config;
-use safethrow::learning::hyper::{Algo, LearnerConfig};
+use safethrow::learning::hyperparams::{Algo, LearnerConfig};
 use safethrow::learning::nets::InputSpec;
-use safethrow::pipeline::task::{QuadraticBandit, StepResult, Task};
+use safethrow::pipeline::learner_task::{QuadraticBandit, StepResult, Task};
 use safethrow::pipeline::trainer::Trainer;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;

@@ -13,7 +13,7 @@ use pyo3::types::{PyDict, PyList};
 use safethrow::config::Config;
 use safethrow::pipeline::batch::BatchEnv;
 use safethrow::pipeline::settings::{Obstacles, Repr};
-use safethrow::pipeline::task::{Task, ThrowTask};
+use safethrow::pipeline::learner_task::{Task, ThrowTask};
 use safethrow::sim::log;
 use safethrow::task::objects::ObjectKind;
 use safethrow::task::outcome::ThrowOutcome;

@@ -7,7 +7,7 @@ use anyhow::{Result, bail};
 #[derive(clap::Args, Debug)]
 pub struct LearnerArgs {
     #[arg(long, value_enum, default_value = "sac")]
-    algo: crate::learning::hyper::Algo,
+    algo: crate::learning::hyperparams::Algo,
     #[arg(long, value_enum, default_value = "epr")]
     repr: crate::pipeline::settings::Repr,
     #[arg(long, default_value_t = 15)]
@@ -40,7 +40,7 @@ fn learner_setup(mut cfg: Config, args: &LearnerArgs) -> Result<(Config, crate::
     // SAFETY: set before any other thread of this process exists.
     unsafe { crate::learning::blas::set_learner_threads(threads) };
     let obstacles = crate::pipeline::settings::Obstacles::Fixed(args.obstacles);
-    let input = crate::pipeline::task::input_spec(&cfg, args.repr, obstacles)?;
+    let input = crate::pipeline::learner_task::input_spec(&cfg, args.repr, obstacles)?;
     Ok((cfg, input, threads))
 }
 
@@ -72,7 +72,7 @@ pub enum What {
     /// norms, from the f32 learner's state each update and along bf16's own weights.
     Precision {
         #[arg(long, value_enum, default_value = "sac")]
-        algo: crate::learning::hyper::Algo,
+        algo: crate::learning::hyperparams::Algo,
         #[arg(long, value_enum, default_value = "pfr")]
         repr: crate::pipeline::settings::Repr,
         #[arg(long, default_value_t = 15)]

@@ -1,7 +1,7 @@
 //! `safethrow train`: a fresh run into --out, or --resume DIR to continue one.
 use super::say;
 use crate::config::Config;
-use crate::learning::hyper::Algo;
+use crate::learning::hyperparams::Algo;
 use crate::pipeline::run_dir::{prepare_out, read_run_config, train_in};
 use crate::pipeline::settings::{Obstacles, Repr};
 use crate::pipeline::trainer::{CHECKPOINT, POLICY};

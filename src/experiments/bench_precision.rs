@@ -10,7 +10,7 @@ use crate::learning::buffer::{ReplayBuffer, Transition};
 use crate::learning::nets::InputSpec;
 use crate::learning::precision::Precision;
 use crate::pipeline::settings::{Obstacles, Repr};
-use crate::pipeline::task::{Task, ThrowTask};
+use crate::pipeline::learner_task::{Task, ThrowTask};
 use crate::pipeline::trainer::train_scene_seed;
 use crate::task::objects::ObjectKind;
 use anyhow::{Context, Result};
@@ -111,7 +111,7 @@ fn learner(cfg: &Config, input: InputSpec, precision: Precision, seed: u64) -> R
 /// Moves every actor and critic weight by one unit in its last place.
 fn nudge(agent: &Agent) -> Result<()> {
     for var in agent.actor_p.vars.iter().chain(&agent.critic_p.vars) {
-        crate::learning::inplace::rewrite(var.as_tensor(), |w| w.iter_mut().for_each(|v| *v = f32::from_bits(v.to_bits() + 1)))?;
+        crate::learning::tensor_storage::rewrite(var.as_tensor(), |w| w.iter_mut().for_each(|v| *v = f32::from_bits(v.to_bits() + 1)))?;
     }
     Ok(())
 }
@@ -127,7 +127,7 @@ fn relative(quantity: &str, pairs: impl Iterator<Item = (f64, f64)>) -> Relative
 #[allow(clippy::too_many_arguments)]
 pub fn compare_precisions(cfg: &Config, repr: Repr, obstacles: Obstacles, object: ObjectKind, updates: u64, transitions: usize, seed: u64) -> Result<(Vec<PrecisionRow>, PrecisionSummary)> {
     crate::learning::blas::bf16_kernel().context("bench precision")?;
-    let input = crate::pipeline::task::input_spec(cfg, repr, obstacles)?;
+    let input = crate::pipeline::learner_task::input_spec(cfg, repr, obstacles)?;
     let buffer = real_throws(cfg, repr, obstacles, object, transitions, seed)?;
     crate::learning::denormals::flush_denormals_on_this_thread();
     let mut f32_agent = learner(cfg, input, Precision::F32, seed)?;

@@ -4,7 +4,7 @@
 //! and lends its step to the backward for the gradients made in pieces (`StepInBackward`).
 use super::param_grads::{ParamGrads, StepInBackward};
 use super::params::{ParamSet, Polyak, averaged, polyak, polyak_weights};
-use super::{blas, inplace, wide};
+use super::{blas, tensor_storage, vector_loops};
 use rayon::prelude::*;
 use anyhow::{Context, Result};
 use candle_core::backprop::GradStore;
@@ -42,8 +42,8 @@ impl StepConstants {
     /// `step`, or `step_averaging` when handed a target, at AVX2 width where the CPU has it.
     fn run(self, theta: &mut [f32], m: &mut [f32], v: &mut [f32], g: &[f32], target: Option<&mut [f32]>) {
         match target {
-            None => wide::run(|| self.step(theta, m, v, g)),
-            Some(a) => wide::run(|| self.step_averaging(theta, m, v, g, a)),
+            None => vector_loops::run(|| self.step(theta, m, v, g)),
+            Some(a) => vector_loops::run(|| self.step_averaging(theta, m, v, g, a)),
         }
     }
 
@@ -150,7 +150,7 @@ impl Adam {
             }
             // The fused layers' gradients are in the buffers, any other op's in candle's store;
             // a parameter read by both (none of the networks' is) gets their sum.
-            let stored = grads.get(var.as_tensor()).map(|g| inplace::read(g, |g| g.to_vec())).transpose()?;
+            let stored = grads.get(var.as_tensor()).map(|g| tensor_storage::read(g, |g| g.to_vec())).transpose()?;
             let summed;
             let g: &[f32] = match (self.grads.get(i), &stored) {
                 (None, None) => {
@@ -172,9 +172,9 @@ impl Adam {
             }
             anyhow::ensure!(g.len() == m.len() && var.elem_count() == m.len() && target.is_none_or(|t| t.elem_count() == m.len()), "gradient, parameter and target sizes differ");
             let mut averaged = Ok(());
-            inplace::rewrite(var.as_tensor(), |theta| match target {
+            tensor_storage::rewrite(var.as_tensor(), |theta| match target {
                 None => step_parameter(k, theta, m, v, g, None),
-                Some(t) => averaged = inplace::rewrite(t, |a| step_parameter(k, theta, m, v, g, Some(a))),
+                Some(t) => averaged = tensor_storage::rewrite(t, |a| step_parameter(k, theta, m, v, g, Some(a))),
             })?;
             averaged?;
         }
@@ -211,7 +211,7 @@ impl Adam {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::learning::fused::LinearOp;
+    use crate::learning::dense::LinearOp;
     use crate::learning::params::ParamBuilder;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;

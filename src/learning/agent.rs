@@ -3,7 +3,7 @@
 //! (`sac.rs`, `td3.rs`; DDPG is TD3's losses with DDPG's settings, `ddpg.rs`).
 use super::adam::Adam;
 use super::buffer::Batch;
-use super::hyper::{Algo, LearnerConfig};
+use super::hyperparams::{Algo, LearnerConfig};
 use super::nets::{ActorNet, CriticNet, InputSpec};
 use super::noise::normal_tensor;
 use super::params::{ParamBuilder, ParamSet};

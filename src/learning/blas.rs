@@ -268,7 +268,7 @@ fn split_rows<T: Sync>(dst: &mut [f32], ldd: usize, m: usize, n: usize, k: usize
 /// dst += the sum of the rows of `rows` (row length dst.len()): a bias gradient from the output
 /// gradient's rows.
 pub fn add_row_sums(dst: &mut [f32], rows: &[f32]) {
-    super::wide::run(|| rows.chunks_exact(dst.len()).for_each(|row| super::wide::add_assign(dst, row)));
+    super::vector_loops::run(|| rows.chunks_exact(dst.len()).for_each(|row| super::vector_loops::add_assign(dst, row)));
 }
 
 /// f32 to bf16, rounding to nearest even (NaN stays NaN).

@@ -16,8 +16,8 @@
 //! update's buffers (`param_grads`), and a backward without them is an error rather than a
 //! silent gap.
 use super::conv::Conv3x3;
-use super::fused::LinearOp;
-use super::inplace::{slice, with_data};
+use super::dense::LinearOp;
+use super::tensor_storage::{slice, with_data};
 use super::param_grads::LayerGrads;
 use super::scratch;
 use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};

@@ -21,9 +21,9 @@
 use super::blas::{self, Bf16Kernel, DirectConv, Operand, ProductShape, to_bf16, to_bf16_into};
 pub use super::conv_direct::{K, out_side};
 use super::conv_direct::{self, Geometry};
-use super::inplace::{candle_err, with_data};
+use super::tensor_storage::{candle_err, with_data};
 use super::param_grads::{self, LayerGrads};
-use super::{scratch, wide};
+use super::{scratch, vector_loops};
 use candle_core::Tensor;
 use std::ops::Range;
 
@@ -136,7 +136,7 @@ impl Conv3x3 {
 #[cfg(test)]
 mod node {
     use super::{Conv3x3, K};
-    use crate::learning::inplace::{slice as f32_slice, with_data};
+    use crate::learning::tensor_storage::{slice as f32_slice, with_data};
     use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
 
     impl CustomOp3 for Conv3x3 {
@@ -205,7 +205,7 @@ impl Conv3x3 {
                         blas::product(yb, o, rows, o, k, Operand { data: &cols, rs: k, cs: 1 }, Operand { data: wt, rs: o, cs: 1 }, false, 1);
                     }
                 }
-                wide::run(|| yb.chunks_exact_mut(o).for_each(|r| wide::add_bias(r, bias, self.relu)));
+                vector_loops::run(|| yb.chunks_exact_mut(o).for_each(|r| vector_loops::add_bias(r, bias, self.relu)));
             }
         };
         split_run(&mut y, out_row, &ranges, run);
@@ -270,7 +270,7 @@ impl Conv3x3 {
                 let span = n0 * out_row..(n0 + nb) * out_row;
                 gm.clear();
                 if self.relu {
-                    wide::run(|| wide::relu_masked_into(&mut gm, &g[span.clone()], &yv[span]));
+                    vector_loops::run(|| vector_loops::relu_masked_into(&mut gm, &g[span.clone()], &yv[span]));
                 } else {
                     gm.extend_from_slice(&g[span]);
                 }
@@ -316,9 +316,9 @@ impl Conv3x3 {
         let partials = partials.into_inner().unwrap_or_else(|e| e.into_inner());
         let (mut dw, mut db) = (vec![0.0f32; k * o], vec![0.0f32; o]);
         for (pw, pb) in &partials {
-            wide::run(|| {
-                wide::add_assign(&mut dw, pw);
-                wide::add_assign(&mut db, pb);
+            vector_loops::run(|| {
+                vector_loops::add_assign(&mut dw, pw);
+                vector_loops::add_assign(&mut db, pb);
             });
         }
         (want_dx.then_some(dx), Some((dw, db)))
@@ -396,7 +396,7 @@ mod tests {
     }
 
     /// With bf16 operands, values and all gradients stay within the bound rounding both operands
-    /// of each product implies (see `fused`'s test: (2u + u² + 2k·2⁻²⁴(1+u)²) times the product
+    /// of each product implies (see `dense`'s test: (2u + u² + 2k·2⁻²⁴(1+u)²) times the product
     /// of the absolute values, which is this op on |x|, |W| and |g| in f32), and differ from f32.
     #[test]
     fn bf16_stays_within_its_rounding_bound() -> candle_core::Result<()> {

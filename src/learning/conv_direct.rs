@@ -69,7 +69,7 @@ impl Geometry {
     /// back as one run of the image, and 9c columns are whole dW tiles of 6). The first PFR layer
     /// (one input channel, 9 columns) is left to im2col and BLAS, which ran it faster when timed.
     pub fn supported(&self) -> bool {
-        super::wide::avx2_fma() && self.o.is_multiple_of(NR) && self.c.is_multiple_of(NR) && self.h >= K && self.w >= K
+        super::vector_loops::avx2_fma() && self.o.is_multiple_of(NR) && self.c.is_multiple_of(NR) && self.h >= K && self.w >= K
     }
 }
 

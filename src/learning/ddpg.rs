@@ -4,7 +4,7 @@
 
 #[cfg(test)]
 mod tests {
-    use crate::learning::hyper::{Algo, LearnerConfig};
+    use crate::learning::hyperparams::{Algo, LearnerConfig};
 
     #[test]
     fn ddpg_is_td3_with_one_critic_no_delay_no_smoothing() {

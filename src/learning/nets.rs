@@ -3,7 +3,7 @@
 //! followed by 2×256 ReLU MLPs. Parameters live outside (see `params`), so `forward` takes them.
 use super::chain::{ChainOp, Layer};
 use super::conv::{self, Conv3x3};
-use super::fused::LinearOp;
+use super::dense::LinearOp;
 use super::params::ParamBuilder;
 use super::precision::Precision;
 use anyhow::{Context, Result};
@@ -72,7 +72,7 @@ impl Linear {
         Ok([p[self.w].contiguous()?, p[self.b].contiguous()?])
     }
 
-    /// act(x·W + b) as one fused node (see `fused`); its products in bf16 when `precision` says
+    /// act(x·W + b) as one fused node (see `dense`); its products in bf16 when `precision` says
     /// so for their size.
     pub fn apply(&self, p: &[Tensor], x: &Tensor, relu: bool, precision: Precision) -> Result<Tensor> {
         let op = self.linear_op(p, x.dim(0)?, relu, precision)?;

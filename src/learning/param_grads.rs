@@ -12,7 +12,7 @@
 //! it is in cache, and never goes out to memory and back. Its buffer, zeroed by the product before
 //! each piece is written (the first touch of 4 MB) and read again by the step, is not used at all.
 //! The step is the same per element, so the bits are too.
-use super::{blas, inplace};
+use super::{blas, tensor_storage};
 use anyhow::Result;
 use candle_core::backprop::GradStore;
 use candle_core::{Tensor, TensorId};
@@ -212,15 +212,15 @@ fn step_pieces(w: &Tensor, target: Option<&Tensor>, row_len: usize, bounds: &[us
     };
     let mut result = Ok(());
     let rewritten = match target {
-        Some(target) => inplace::rewrite(w, |theta| {
-            let inner = inplace::rewrite(target, |a| result = on(theta, Some(a)));
+        Some(target) => tensor_storage::rewrite(w, |theta| {
+            let inner = tensor_storage::rewrite(target, |a| result = on(theta, Some(a)));
             if let Err(e) = inner {
-                result = Err(inplace::candle_err(e));
+                result = Err(tensor_storage::candle_err(e));
             }
         }),
-        None => inplace::rewrite(w, |theta| result = on(theta, None)),
+        None => tensor_storage::rewrite(w, |theta| result = on(theta, None)),
     };
-    rewritten.map_err(inplace::candle_err)?;
+    rewritten.map_err(tensor_storage::candle_err)?;
     result
 }
 
@@ -258,7 +258,7 @@ fn over_pieces<T: Send>(pieces: Vec<T>, bounds: &[usize], run: impl Fn(Range<usi
 pub fn write_slice(w: &Tensor, g: &[f32]) -> candle_core::Result<bool> {
     write(w, |dst, accumulate| {
         if accumulate {
-            super::wide::run(|| super::wide::add_assign(dst, g));
+            super::vector_loops::run(|| super::vector_loops::add_assign(dst, g));
         } else {
             dst.copy_from_slice(g);
         }
@@ -270,7 +270,7 @@ pub fn write_slice(w: &Tensor, g: &[f32]) -> candle_core::Result<bool> {
 mod tests {
     use super::*;
     use anyhow::Context;
-    use crate::learning::fused::LinearOp;
+    use crate::learning::dense::LinearOp;
     use candle_core::{Device, Var};
 
     fn ramp(n: usize, s: f32) -> Vec<f32> {

@@ -145,7 +145,7 @@ pub fn polyak(target: &mut [Tensor], online: &[Tensor], tau: f64) -> Result<()> 
     let (keep, take) = polyak_weights(tau);
     for (t, o) in target.iter_mut().zip(online) {
         anyhow::ensure!(t.elem_count() == o.elem_count(), "polyak: target and online sizes differ");
-        super::inplace::read(o, |o| super::inplace::rewrite(t, |t| super::wide::run(|| average_into(t, o, keep, take))))??;
+        super::tensor_storage::read(o, |o| super::tensor_storage::rewrite(t, |t| super::vector_loops::run(|| average_into(t, o, keep, take))))??;
     }
     Ok(())
 }

@@ -38,7 +38,7 @@ pub fn give(v: Vec<f32>) {
 mod tests {
     use super::*;
     use crate::learning::conv::Conv3x3;
-    use crate::learning::fused::LinearOp;
+    use crate::learning::dense::LinearOp;
     use candle_core::{Device, Tensor};
 
     fn ramp(n: usize, s: f32) -> Vec<f32> {

@@ -3,7 +3,7 @@
 //! seed given for it: same-step autoreset, since an episode is one step. The Python binding's
 //! vector environments are this.
 use super::settings::{Obstacles, Repr};
-use super::task::{Task, ThrowTask};
+use super::learner_task::{Task, ThrowTask};
 use crate::config::Config;
 use crate::task::objects::ObjectKind;
 use crate::task::outcome::ThrowOutcome;

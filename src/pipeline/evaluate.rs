@@ -1,6 +1,6 @@
 //! Deterministic evaluation of a policy on held-out scenes: episode j throws at the scene drawn
 //! from `seed + j`, across threads each owning a task; results do not depend on the thread count.
-use super::task::{StepResult, Task};
+use super::learner_task::{StepResult, Task};
 use crate::pipeline::parallel::map_with_state;
 use crate::pipeline::stats::wilson95;
 use crate::learning::policy::{Critic, Policy};

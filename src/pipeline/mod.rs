@@ -11,7 +11,7 @@ pub mod run_dir;
 pub mod run_log;
 pub mod settings;
 pub mod stats;
-pub mod task;
+pub mod learner_task;
 pub mod tensorboard;
 pub mod trainer;
 pub mod workers;

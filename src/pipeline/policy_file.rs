@@ -86,7 +86,7 @@ pub fn load_policy(path: &Path, expected: &NetSpec) -> Result<Policy> {
     // Build the actor's structure (its initial values are discarded), then take the saved weights.
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     let mut pb = ParamBuilder::new("actor", &mut rng);
-    let actor = ActorNet::new(&mut pb, expected.input, &expected.hidden, expected.act_dim, expected.algo == crate::learning::hyper::Algo::Sac, Precision::F32)?;
+    let actor = ActorNet::new(&mut pb, expected.input, &expected.hidden, expected.act_dim, expected.algo == crate::learning::hyperparams::Algo::Sac, Precision::F32)?;
     let fresh = pb.build()?;
     let params = fresh.take_like(&map, "")?;
     Ok(Policy { actor, params, version: 0 })

@@ -7,7 +7,7 @@ use super::evaluate::{Episode, evaluate_episodes, evaluate_policy_episodes, summ
 use super::policy_file::{load_critic, load_policy};
 use super::run_log::{EVAL, PROGRESS};
 use super::settings::{Obstacles, Repr};
-use super::task::{Task, ThrowTask, input_spec};
+use super::learner_task::{Task, ThrowTask, input_spec};
 use super::trainer::{CHECKPOINT, CRITIC, POLICY, Trainer};
 use crate::config::{Config, PerturbConfig, PfrState};
 use crate::learning::agent::NetSpec;

@@ -6,7 +6,7 @@ use super::best_policy::{BestPolicy, BestRecord};
 use super::evaluate::{EvalSummary, evaluate};
 use super::policy_file::{json_tensor, load_tensors, save_atomic, save_critic, save_policy, tensor_json};
 use super::run_log::{EvalRow, ProgressRow, RunLog};
-use super::task::{StepResult, Task};
+use super::learner_task::{StepResult, Task};
 use crate::config::Config;
 use crate::learning::agent::{Agent, UpdateStats};
 use crate::learning::buffer::{ReplayBuffer, Transition};

@@ -5,7 +5,7 @@
 //! holds because each side waits for the other: the learner blocks when it owes no update, and a
 //! worker may not start an episode more than `max_lead` beyond the one the learner's next update
 //! waits for.
-use super::task::StepResult;
+use super::learner_task::StepResult;
 use super::trainer::{MakeTask, Trainer, train_scene_seed, splitmix64};
 use crate::learning::policy::{Explore, Policy, warmup_action};
 use anyhow::{Result, anyhow};

@@ -6,7 +6,7 @@ use safethrow::config::Config;
 use safethrow::learning::agent::NetSpec;
 use safethrow::pipeline::run_dir::read_run_config;
 use safethrow::pipeline::settings::Obstacles;
-use safethrow::pipeline::task::input_spec;
+use safethrow::pipeline::learner_task::input_spec;
 use safethrow::pipeline::trainer::{CHECKPOINT, Trainer};
 use std::path::{Path, PathBuf};
 

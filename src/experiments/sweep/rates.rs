@@ -6,10 +6,10 @@
 //! the EPR rate, where the simulator and fixed costs bind. With nothing measured, the defaults.
 use super::spec::{Cell, SweepSpec};
 use crate::experiments::bench_floor::products_of_one_update;
-use crate::learning::hyper::Algo;
+use crate::learning::hyperparams::Algo;
 use crate::pipeline::run_log::{PROGRESS, ProgressRow, read_csv};
 use crate::pipeline::settings::Repr;
-use crate::pipeline::task::input_spec;
+use crate::pipeline::learner_task::input_spec;
 use anyhow::Result;
 use serde::Serialize;
 use std::collections::BTreeMap;

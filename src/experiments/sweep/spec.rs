@@ -1,6 +1,6 @@
 //! A sweep file and its cells: the axes, their checks, each cell's id, resolved config and hash.
 use crate::config::Config;
-use crate::learning::hyper::Algo;
+use crate::learning::hyperparams::Algo;
 use crate::pipeline::settings::{Obstacles, Repr};
 use crate::task::objects::ObjectKind;
 use anyhow::{Context, Result, bail, ensure};

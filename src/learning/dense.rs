@@ -6,9 +6,9 @@
 //! With `bf16`, its three products read bf16 copies of their operands (f32 accumulation).
 //! The networks run it inside a `chain` (several layers as one node) through its passes on slices.
 use super::blas::{self, Operand, matmul_in};
-use super::inplace::{candle_err, slice, with_data};
+use super::tensor_storage::{candle_err, slice, with_data};
 use super::param_grads::{self, LayerGrads};
-use super::{scratch, wide};
+use super::{scratch, vector_loops};
 use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
 
 #[derive(Debug, Clone, Copy)]
@@ -26,7 +26,7 @@ impl LinearOp {
         // β = 0 writes every value.
         let mut y = scratch::take(rows * fan_out);
         matmul_in(self.bf16, &mut y, rows, fan_out, fan_in, Operand { data: x, rs: fan_in, cs: 1 }, Operand { data: w, rs: fan_out, cs: 1 }, false).map_err(candle_err)?;
-        wide::run(|| y.chunks_exact_mut(fan_out).for_each(|row| wide::add_bias(row, b, self.relu)));
+        vector_loops::run(|| y.chunks_exact_mut(fan_out).for_each(|row| vector_loops::add_bias(row, b, self.relu)));
         Ok(y)
     }
 
@@ -44,7 +44,7 @@ impl LinearOp {
             false => grad,
             true => {
                 masked.reserve_exact(grad.len());
-                wide::run(|| wide::relu_masked_into(&mut masked, grad, y));
+                vector_loops::run(|| vector_loops::relu_masked_into(&mut masked, grad, y));
                 &masked
             }
         };
