@@ -261,9 +261,33 @@ impl Finding {
     }
 }
 
+#[repr(C)]
+struct Timespec {
+    tv_sec: i64,
+    tv_nsec: i64,
+}
+
+unsafe extern "C" {
+    fn clock_gettime(clock: i32, ts: *mut Timespec) -> i32;
+}
+
+/// CPU time this thread has used (Linux's CLOCK_THREAD_CPUTIME_ID). The time limit counts it,
+/// not the wall clock: on a machine shared with a training run a parser can wait for a core for
+/// over a second without doing any work, and a parser that loops burns CPU either way.
+fn thread_cpu() -> Duration {
+    let mut ts = Timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: clock_gettime writes one timespec through a valid pointer.
+    let rc = unsafe { clock_gettime(3, &mut ts) };
+    if rc != 0 {
+        return Duration::ZERO;
+    }
+    Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
+}
+
 /// Limits an input must stay within.
 #[derive(Clone, Copy)]
 pub struct Limits {
+    /// CPU time of the parsing thread.
     pub time: Duration,
     /// Bytes a parser may allocate beyond its input: `fixed + per_input_byte × input length`.
     pub fixed_bytes: usize,
@@ -296,9 +320,9 @@ fn install_quiet_panic_hook() {
 pub fn run_one(parse: &dyn Fn(&[u8]) -> anyhow::Result<()>, input: &[u8], limits: Limits) -> Option<Finding> {
     install_quiet_panic_hook();
     let base = reset_peak();
-    let started = Instant::now();
+    let started = thread_cpu();
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| parse(input)));
-    let took = started.elapsed();
+    let took = thread_cpu().saturating_sub(started);
     let allocated = peak_since(base);
     match result {
         Err(_) => return Some(Finding::Panic(LAST_PANIC.with(|p| p.borrow_mut().take()).unwrap_or_default())),
