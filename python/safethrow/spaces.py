@@ -1,4 +1,6 @@
 """Observation and action spaces of the throwing task, and the flat Rust row → observation."""
+import numbers
+
 import numpy as np
 from gymnasium import spaces
 
@@ -38,10 +40,12 @@ def check_repr(repr: str) -> str:
 
 
 def obstacles_arg(obstacles) -> str:
-    """The obstacle setting as the Rust side parses it: a count or 'mixed'."""
-    if isinstance(obstacles, (bool, float)):
-        raise ValueError(f"obstacles must be a count 0..=5 or 'mixed', got {obstacles!r}")
-    return str(obstacles)
+    """The obstacle setting as the Rust side parses it: a count or 'mixed'; anything else (a
+    float, a bool, an array, …) is a one-line ValueError naming it."""
+    if isinstance(obstacles, str) or (isinstance(obstacles, numbers.Integral) and not isinstance(obstacles, (bool, np.bool_))):
+        return str(obstacles)
+    shown = " ".join(repr(obstacles).split())
+    raise ValueError(f"obstacles must be a count 0..=5 or 'mixed', got {shown[:80]}")
 
 
 def action_rows(actions, n: int) -> np.ndarray:

@@ -70,7 +70,7 @@ fn call<T: Send>(py: Python<'_>, f: impl FnOnce() -> anyhow::Result<T> + Send) -
     }
     match result {
         Ok(Ok(v)) => Ok(v),
-        Ok(Err(e)) => Err(SafethrowError::new_err(format!("{e:#}"))),
+        Ok(Err(e)) => Err(SafethrowError::new_err(safethrow::cli::error_line(&e))),
         Err(e) => Err(MujocoError::new_err(e.0)),
     }
 }
@@ -184,7 +184,7 @@ impl Env {
 
     /// The current scene: the basket's floor centre and each obstacle's centre and half-size.
     fn scene<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let scene = self.task.env().scene().map_err(|e| SafethrowError::new_err(format!("{e:#}")))?;
+        let scene = self.task.env().scene().map_err(|e| SafethrowError::new_err(safethrow::cli::error_line(&e)))?;
         let d = PyDict::new(py);
         d.set_item("basket", scene.basket.to_vec())?;
         let obstacles = PyList::empty(py);
