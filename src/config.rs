@@ -236,6 +236,11 @@ impl Default for PfrConfig {
 /// The smallest grid two unpadded 3x3 convolutions accept.
 pub const MIN_GRID: usize = 5;
 
+/// The largest grid accepted: 200×200 cells (the paper uses 10–20, tests go to 30) already make
+/// a CNN input of 40k values per throw; a larger M is a typo, and the field's allocation grows as
+/// M², so it is refused before anything is built.
+pub const MAX_GRID: usize = 200;
+
 /// A JSON error's text on one line: a key or value quoted in it keeps its control characters
 /// escaped (a key holding a newline would otherwise break the error line in two).
 pub fn json_error(e: &serde_json::Error) -> String {
@@ -271,6 +276,9 @@ impl Config {
         self.train.validate()?;
         if self.pfr.grid < MIN_GRID {
             bail!("grid {} is too small: two unpadded 3x3 convolutions need at least {MIN_GRID}", self.pfr.grid);
+        }
+        if self.pfr.grid > MAX_GRID {
+            bail!("grid {} is too large: at most {MAX_GRID} (an M×M field per throw)", self.pfr.grid);
         }
         if !(self.sim.timestep > 0.0 && self.sim.timestep <= 0.01) {
             bail!("sim.timestep {} must be in (0, 0.01] s", self.sim.timestep);

@@ -66,6 +66,7 @@ fn bad_input_gets_one_line_errors() {
     assert_fails_naming(&["episode", "--object", "apple"], "unknown object 'apple'");
     assert_fails_naming(&["episode", "--obstacles", "9"], "only 8 obstacle slots");
     assert_fails_naming(&["episode", "--grid", "4"], "grid 4 is too small");
+    assert_fails_naming(&["episode", "--grid", "100000"], "grid 100000 is too large");
     assert_fails_naming(&["episode", "--action", "0,1.5,0,0"], "outside [-1, 1]");
     assert_fails_naming(&["episode", "--action", "NaN,0,0,0"], "finite");
     assert_fails_naming(&["episode", "--action", "0,0"], "4 comma-separated");
