@@ -75,6 +75,10 @@ fn call<T: Send>(py: Python<'_>, f: impl FnOnce() -> anyhow::Result<T> + Send) -
     }
 }
 
+/// The most environments and threads one batch takes.
+const MAX_ENVS: usize = 4096;
+const MAX_THREADS: usize = 256;
+
 fn check_rows(got: usize, n: usize, what: &str) -> PyResult<()> {
     if got != n {
         return Err(SafethrowError::new_err(format!("{n} environments need {n} {what}, got {got}")));
@@ -248,6 +252,11 @@ impl Batch {
         randomize_object: bool,
     ) -> PyResult<Self> {
         log::install();
+        // Each environment holds its own MuJoCo model and data, each thread a stack: a count in
+        // the millions is a mistake that would exhaust memory before it failed.
+        if !(1..=MAX_ENVS).contains(&num_envs) || !(1..=MAX_THREADS).contains(&threads) {
+            return Err(SafethrowError::new_err(format!("num_envs must be 1..={MAX_ENVS} and threads 1..={MAX_THREADS}, got {num_envs} and {threads}")));
+        }
         let s = call(py, || setup(object, obstacles, repr, grid, config, randomize_object))?;
         let mut inner = call(py, || BatchEnv::new(&s.cfg, s.repr, s.object, s.obstacles, num_envs, threads))?;
         inner.randomize_object(randomize_object);
