@@ -244,7 +244,15 @@ pub const MAX_GRID: usize = 200;
 /// A JSON error's text on one line: a key or value quoted in it keeps its control characters
 /// escaped (a key holding a newline would otherwise break the error line in two).
 pub fn json_error(e: &serde_json::Error) -> String {
-    e.to_string().chars().flat_map(|c| if c.is_control() { c.escape_default().collect::<Vec<_>>() } else { vec![c] }).collect()
+    let mut out = String::new();
+    for c in e.to_string().chars() {
+        if c.is_control() {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    out
 }
 
 impl Config {
