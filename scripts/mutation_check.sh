@@ -53,6 +53,12 @@ M = [
      "agent.bellman(batch, &(next_q - (next_logp * alpha)?)?)?", "{ let _ = next_logp; agent.bellman(batch, &next_q)? }"),
     ("done flags ignored", "src/learning/agent.rs",
      "let not_done = batch.done.affine(-1.0, 1.0)?;", "let not_done = batch.done.ones_like()?;"),
+    ("weights stepped in the backward not averaged into their targets", "src/learning/param_grads.rs",
+     "step(t, s1, s2, g_piece, a);", "{ let _ = a; step(t, s1, s2, g_piece, None); }"),
+    ("a piece's gradient added to the last one's instead of overwriting it", "src/learning/param_grads.rs",
+     "let made = make(g_piece, rows, false, threads);", "let made = make(g_piece, rows, true, threads);"),
+    ("Adam's first-moment bias correction dropped", "src/learning/adam.rs",
+     "step_size: (lr / bc1) as f32", "step_size: { let _ = bc1; lr as f32 }"),
 ]
 cmd = sys.argv[1]
 if cmd == "count":

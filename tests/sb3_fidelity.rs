@@ -5,8 +5,11 @@
 //! rounding never compounds; our Adam keeps its own moments, from the same gradients), replays
 //! SB3's noise, and then must give SB3's losses, the gradient each optimizer stepped on (compared
 //! before Adam's step, which would otherwise reduce a first step to the gradient's sign), the
-//! weight changes, the target changes (target − before) and log α. `scripts/mutation_check.sh`
-//! shows that each of a list of deliberate bugs makes this file fail.
+//! weight changes, the target changes (target − before) and log α. The update runs the path
+//! training runs: Adam steps the dense weights inside the backward, piece by piece, and averages
+//! the targets in that same pass; recording the gradients (`Adam::last_grads`) copies them out
+//! and changes no step. `scripts/mutation_check.sh` shows that each of a list of deliberate bugs,
+//! in the losses and in that path, makes this file fail.
 use candle_core::{DType, Device, Tensor};
 use safethrow::learning::agent::Agent;
 use safethrow::learning::buffer::Batch;

@@ -97,18 +97,22 @@ pub struct Adam {
     moments: Vec<[Vec<f32>; 2]>,
     grads: ParamGrads,
     /// When set, each step replaces it with the gradients it stepped on, by parameter name
-    /// (the fidelity test compares them with Stable-Baselines3's before Adam reshapes them).
+    /// (the fidelity test compares them with Stable-Baselines3's before Adam reshapes them). The
+    /// step is the same with or without it: the pieces stepped in the backward are copied out.
     pub last_grads: Option<HashMap<String, Vec<f32>>>,
+    /// Step the gradients made in pieces inside the backward (always, but in the tests that
+    /// show it equals stepping after on the whole gradient).
+    in_backward: bool,
 }
 
 impl Adam {
     pub fn new(params: &ParamSet, lr: f64) -> Self {
         let zeros = |v: &candle_core::Var| vec![0.0f32; v.elem_count()];
-        Self { lr, step: 0, moments: params.vars.iter().map(|v| [zeros(v), zeros(v)]).collect(), grads: ParamGrads::new(&params.vars), last_grads: None }
+        Self { lr, step: 0, moments: params.vars.iter().map(|v| [zeros(v), zeros(v)]).collect(), grads: ParamGrads::new(&params.vars), last_grads: None, in_backward: true }
     }
 
     /// Backpropagates `loss` and takes one step on `params` (those this optimizer was made for):
-    /// in the backward for the gradients made in pieces, unless `last_grads` wants them whole.
+    /// in the backward for the gradients made in pieces, after it for the rest.
     pub fn minimize(&mut self, params: &ParamSet, loss: &Tensor) -> Result<()> {
         self.minimize_averaging(params, loss, None)
     }
@@ -122,10 +126,11 @@ impl Adam {
         }
         self.step += 1;
         let k = StepConstants::new(self.lr, self.step, average.map_or(0.0, |p| p.tau));
-        let lend = self.last_grads.is_none().then(|| StepInBackward {
+        let lend = self.in_backward.then(|| StepInBackward {
             step: Arc::new(move |t, m, v, g, a| k.run(t, m, v, g, a)),
             state: std::mem::take(&mut self.moments),
             targets: average.map(|p| p.targets.to_vec()),
+            record: self.last_grads.is_some(),
         });
         let (store, lent) = self.grads.backward_stepping(loss, lend);
         if let Some(lent) = lent {
@@ -145,6 +150,9 @@ impl Adam {
         for (i, var) in params.vars.iter().enumerate() {
             let target = average.map(|p| &p.targets[i]);
             if self.grads.stepped(i) {
+                if let Some(seen) = self.last_grads.as_mut() {
+                    seen.insert(params.names[i].clone(), self.grads.get(i).context("a gradient stepped in the backward was not recorded")?.to_vec());
+                }
                 anyhow::ensure!(grads.get(var.as_tensor()).is_none(), "parameter {} was stepped in the backward and also has a gradient from candle", params.names[i]);
                 continue;
             }
@@ -242,13 +250,16 @@ mod tests {
 
     /// Stepped in the backward piece by piece as each piece of the gradient is made, Adam leaves
     /// the same parameters and moments, bit for bit, as stepping after the backward on the whole
-    /// gradient (which `last_grads` asks for), over three steps.
+    /// gradient, over three steps; recording the gradients (`last_grads`) changes no bit and
+    /// records those of stepping after.
     #[test]
     fn stepping_in_the_backward_equals_stepping_after() -> Result<()> {
         let (rows, fan_in, fan_out) = (8, 1100, 256);
         assert!(blas::piece_bounds(fan_in, fan_out, rows).len() > 3, "the weight must be made in pieces");
         let (during, after) = (layer(fan_in, fan_out)?, layer(fan_in, fan_out)?);
         let (mut adam_during, mut adam_after) = (Adam::new(&during, 1e-3), Adam::new(&after, 1e-3));
+        adam_after.in_backward = false;
+        adam_during.last_grads = Some(HashMap::new());
         adam_after.last_grads = Some(HashMap::new());
         let x = Tensor::from_vec((0..rows * fan_in).map(|i| ((i * 37 % 29) as f32 - 14.0) * 0.01).collect(), (rows, fan_in), &Device::Cpu)?;
         let start = values(&during)?;
@@ -256,7 +267,9 @@ mod tests {
             adam_during.minimize(&during, &loss(&during, &[&x])?)?;
             adam_after.minimize(&after, &loss(&after, &[&x])?)?;
             assert!(adam_during.grads.stepped(0) && !adam_after.grads.stepped(0), "only the first steps the weight in the backward");
+            assert_eq!(adam_during.last_grads, adam_after.last_grads, "recorded gradients");
         }
+        assert_eq!(adam_during.last_grads.as_ref().map(HashMap::len), Some(2), "both gradients recorded");
         assert_ne!(values(&during)?[0], start[0], "the weight must move");
         assert_eq!(values(&during)?, values(&after)?, "parameters");
         assert_eq!(adam_during.moments, adam_after.moments, "moments");
@@ -264,7 +277,7 @@ mod tests {
     }
 
     /// Averaged into Polyak targets in the step's own pass (in the backward for the weight made
-    /// in pieces, after it when `last_grads` asks for whole gradients), the parameters and
+    /// in pieces, after it when stepping in the backward is off), the parameters and
     /// targets are those of stepping first and then `params::polyak`, bit for bit; a parameter
     /// the loss never reads is averaged all the same.
     #[test]
@@ -285,9 +298,7 @@ mod tests {
             let p = with_spare()?;
             let targets: Vec<Tensor> = p.vars.iter().map(|v| Ok((v.as_tensor() * 0.5)?.copy()?)).collect::<Result<_>>()?;
             let mut adam = Adam::new(&p, 1e-2);
-            if variant == "after the backward" {
-                adam.last_grads = Some(HashMap::new());
-            }
+            adam.in_backward = variant != "after the backward";
             for _ in 0..3 {
                 let l = loss(&p, &[&x])?;
                 if variant == "polyak after" {
@@ -324,6 +335,7 @@ mod tests {
         let plain = loss(&p, &[&x, &x2])?.backward()?;
         let want = plain.get(p.vars[0].as_tensor()).context("plain gradient")?.flatten_all()?.to_vec1::<f32>()?;
         let mut after = Adam::new(&p, 1e-3);
+        after.in_backward = false;
         after.last_grads = Some(HashMap::new());
         after.minimize(&p, &loss(&p, &[&x, &x2])?)?;
         let got = &after.last_grads.as_ref().context("gradients kept")?["dense.w"];

@@ -37,6 +37,9 @@ pub struct StepInBackward {
     pub state: Vec<[Vec<f32>; 2]>,
     /// Per parameter, the Polyak target the step averages into, when this update averages.
     pub targets: Option<Vec<Tensor>>,
+    /// Also copy each piece's gradient into the parameter's buffer (for `Adam::last_grads`: the
+    /// fidelity test reads the gradients of the path training runs; the copy changes no step).
+    pub record: bool,
 }
 
 /// One buffer per parameter of a `ParamSet`, in its order.
@@ -155,17 +158,22 @@ pub fn write_rows(w: &Tensor, row_len: usize, bounds: &[usize], make: &MakePiece
         let mut active = a.borrow_mut();
         let grads = active.as_mut()?;
         let i = grads.ids.iter().position(|id| *id == w.id())?;
+        let record = grads.stepping.as_ref().is_some_and(|s| s.record);
         let lent = grads.stepping.as_mut().map(|s| (s.step.clone(), std::mem::take(&mut s.state[i]), s.targets.as_ref().and_then(|t| t.get(i).cloned())));
-        Some((i, std::mem::take(&mut grads.bufs[i]), grads.written[i] || grads.stepped[i], lent))
+        Some((i, std::mem::take(&mut grads.bufs[i]), grads.written[i] || grads.stepped[i], lent, record))
     });
-    let Some((i, mut buf, met, mut lent)) = taken else { return Ok(false) };
+    let Some((i, mut buf, met, mut lent, record)) = taken else { return Ok(false) };
     let n = w.elem_count();
     let result = if bounds.first() != Some(&0) || bounds.last().map(|b| b * row_len) != Some(n) || bounds.windows(2).any(|b| b[0] > b[1]) {
         Err(candle_core::Error::Msg(format!("gradient pieces {bounds:?} of {row_len}-value rows for a tensor of {n}")))
     } else {
         match &mut lent {
             Some(_) if met => Err(met_twice()),
-            Some((step, [s1, s2], target)) if s1.len() == n && s2.len() == n && target.as_ref().is_none_or(|t| t.elem_count() == n) => step_pieces(w, target.as_ref(), row_len, bounds, step, s1, s2, make),
+            Some(_) if record && buf.len() != n => Err(candle_core::Error::Msg(format!("parameter gradient buffer of {} values for a tensor of {n}", buf.len()))),
+            Some((step, [s1, s2], target)) if s1.len() == n && s2.len() == n && target.as_ref().is_none_or(|t| t.elem_count() == n) => {
+                let copies = record.then(|| split(&mut buf, row_len, bounds));
+                step_pieces(w, target.as_ref(), row_len, bounds, step, [s1, s2], copies, make)
+            }
             Some(_) => Err(candle_core::Error::Msg(format!("optimizer state of the wrong size for a tensor of {n}"))),
             None if buf.len() == n => over_pieces(split(&mut buf, row_len, bounds), bounds, |rows, dst, threads| make(dst, rows, met, threads)),
             None => Err(candle_core::Error::Msg(format!("parameter gradient buffer of {} values for a tensor of {n}", buf.len()))),
@@ -181,20 +189,25 @@ pub fn write_rows(w: &Tensor, row_len: usize, bounds: &[usize], make: &MakePiece
         }
         let done = if stepped { &mut grads.stepped } else { &mut grads.written };
         done[i] |= result.is_ok();
+        if stepped && record {
+            grads.written[i] |= result.is_ok();
+        }
         Ok::<_, candle_core::Error>(())
     })?;
     result.map(|()| true)
 }
 
 /// θ, s₁ and s₂ stepped piece by piece, each on its gradient as soon as `make` has made it (and
-/// averaged into `target` when there is one).
+/// averaged into `target` when there is one; copied into `copies`, the gradient's pieces, when
+/// it is recorded).
 #[allow(clippy::too_many_arguments)]
-fn step_pieces(w: &Tensor, target: Option<&Tensor>, row_len: usize, bounds: &[usize], step: &ElementStep, s1: &mut [f32], s2: &mut [f32], make: &MakePiece) -> candle_core::Result<()> {
+fn step_pieces(w: &Tensor, target: Option<&Tensor>, row_len: usize, bounds: &[usize], step: &ElementStep, [s1, s2]: [&mut Vec<f32>; 2], copies: Option<Vec<&mut [f32]>>, make: &MakePiece) -> candle_core::Result<()> {
+    let mut copies = copies.map(Vec::into_iter);
     let mut on = move |theta: &mut [f32], target: Option<&mut [f32]>| {
         let mut state = split(s1, row_len, bounds).into_iter().zip(split(s2, row_len, bounds));
         let mut targets = target.map(|t| split(t, row_len, bounds).into_iter());
-        let pieces: Vec<_> = split(theta, row_len, bounds).into_iter().map(|t| (t, state.next(), targets.as_mut().and_then(Iterator::next))).collect();
-        over_pieces(pieces, bounds, |rows, (t, s, a), threads| {
+        let pieces: Vec<_> = split(theta, row_len, bounds).into_iter().map(|t| (t, state.next(), targets.as_mut().and_then(Iterator::next), copies.as_mut().and_then(Iterator::next))).collect();
+        over_pieces(pieces, bounds, |rows, (t, s, a, copy), threads| {
             let Some((s1, s2)) = s else { candle_core::bail!("optimizer state pieces missing") };
             let mut g = PIECE.with(RefCell::take);
             if g.len() < t.len() {
@@ -204,6 +217,9 @@ fn step_pieces(w: &Tensor, target: Option<&Tensor>, row_len: usize, bounds: &[us
             // β = 0: the product overwrites whatever an earlier piece left.
             let made = make(g_piece, rows, false, threads);
             if made.is_ok() {
+                if let Some(copy) = copy {
+                    copy.copy_from_slice(g_piece);
+                }
                 step(t, s1, s2, g_piece, a);
             }
             PIECE.with(|p| p.replace(g));
