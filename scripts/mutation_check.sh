@@ -6,6 +6,7 @@
 # stop rather than test nothing. Prints a table (also written to results/mutation_check.txt).
 #
 #   bash scripts/mutation_check.sh        # ~1 min per mutation on 2 cores once warm
+#   bash scripts/mutation_check.sh --sites  # only checks that every mutation's code is there (a test runs it)
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
 scratch=$(mktemp -d)
@@ -31,9 +32,9 @@ M = [
     ("SAC's 1/2 on the critic loss dropped", "src/learning/sac.rs",
      "sqr()?.sum_keepdim(1)?.mean_all()? * 0.5)?", "sqr()?.sum_keepdim(1)?.mean_all()? * 1.0)?"),
     ("no Polyak update", "src/learning/params.rs",
-     "*t = ((t.detach() * (1.0 - tau))? + (o.detach() * tau)?)?;", "*t = t.detach(); let _ = (o, tau);"),
+     "((1.0 - tau) as f32, tau as f32)", "{ let _ = tau; (1.0, 0.0) }"),
     ("TD3 policy delay 1", "src/learning/td3.rs",
-     "if agent.updates.is_multiple_of(agent.hp.policy_delay()) {", "if agent.updates.is_multiple_of(1) {"),
+     "let delayed = agent.updates.is_multiple_of(agent.hp.policy_delay());", "let delayed = agent.updates.is_multiple_of(1);"),
     ("gamma ignored", "src/learning/agent.rs",
      "(not_done * next_value)?.affine(self.hp.gamma, 0.0)?", "(not_done * next_value)?.affine(1.0, 0.0)?"),
     ("target smoothing not clipped", "src/learning/td3.rs",
@@ -41,14 +42,13 @@ M = [
     ("alpha taken after its step", "src/learning/sac.rs",
      "    let alpha = entropy.alpha()?;\n    let log_alpha = entropy.log_alpha.vars[0].as_tensor();\n"
      "    let ent_loss = (log_alpha.broadcast_mul(&logp_pi.detach().affine(1.0, entropy.target)?)?.mean_all()? * -1.0)?;\n"
-     "    entropy.opt.step(&entropy.log_alpha, &ent_loss.backward()?)?;\n",
+     "    entropy.opt.minimize(&entropy.log_alpha, &ent_loss)?;\n",
      "    let log_alpha = entropy.log_alpha.vars[0].as_tensor();\n"
      "    let ent_loss = (log_alpha.broadcast_mul(&logp_pi.detach().affine(1.0, entropy.target)?)?.mean_all()? * -1.0)?;\n"
-     "    entropy.opt.step(&entropy.log_alpha, &ent_loss.backward()?)?;\n    let alpha = entropy.alpha()?;\n"),
-    ("the CNN's second convolution's weight gradient zeroed", "src/learning/nets.rs",
-     "let h2 = conv2.apply(p, &h1.apply_op1(Im2Col)?, true)?",
-     "let zeroed: Vec<Tensor> = p.iter().enumerate().map(|(i, t)| if i == conv2.w { (t.affine(0.0, 0.0).unwrap() + t.detach()).unwrap() } else { t.clone() }).collect();\n"
-     "                let h2 = conv2.apply(&zeroed, &h1.apply_op1(Im2Col)?, true)?"),
+     "    entropy.opt.minimize(&entropy.log_alpha, &ent_loss)?;\n    let alpha = entropy.alpha()?;\n"),
+    ("the CNN's second convolution's weight gradient zeroed", "src/learning/conv.rs",
+     "let dw = if param_grads::write_slice(w, &dw)? {",
+     "let dw = if param_grads::write_slice(w, &if self.c > 1 { vec![0.0; dw.len()] } else { dw.clone() })? {"),
     ("SAC's next-state entropy term dropped", "src/learning/sac.rs",
      "agent.bellman(batch, &(next_q - (next_logp * alpha)?)?)?", "{ let _ = next_logp; agent.bellman(batch, &next_q)? }"),
     ("done flags ignored", "src/learning/agent.rs",
@@ -61,7 +61,12 @@ M = [
      "step_size: (lr / bc1) as f32", "step_size: { let _ = bc1; lr as f32 }"),
 ]
 cmd = sys.argv[1]
-if cmd == "count":
+if cmd == "sites":
+    bad = [f"{rel}: '{name}' expects one occurrence, found {open(f'{sys.argv[2]}/{rel}').read().count(old)}"
+           for name, rel, old, new in M if open(f"{sys.argv[2]}/{rel}").read().count(old) != 1]
+    print("\n".join(bad) if bad else f"all {len(M)} mutation sites found once")
+    sys.exit(1 if bad else 0)
+elif cmd == "count":
     print(len(M))
 elif cmd in ("name", "file"):
     print(M[int(sys.argv[2])][0 if cmd == "name" else 1])
@@ -75,6 +80,11 @@ elif cmd == "apply":
     open(path, "w").write(text.replace(old, new))
 EOF
 }
+
+if [ "${1:-}" = --sites ]; then
+  mutate sites "$repo"
+  exit
+fi
 
 run_test() {
   (cd "$scratch/tree" && cargo test --release --test sb3_fidelity 2>&1) > "$scratch/log"
