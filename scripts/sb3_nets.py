@@ -2,8 +2,9 @@
 conversions between torch modules and safethrow's parameter names.
 
 The observation is one flat row, as safethrow lays it out: the M×M grid row-major, then `extra`
-values (the kernel block and object position in the real task). The extractor is conv16 3×3 →
-ReLU → conv32 3×3 → ReLU → flatten → Linear 256 → ReLU, with the extra values appended.
+values (the kernel block and object position in the real task). The extractor is, by default,
+the paper's conv16 3×3 → ReLU → conv32 3×3 → ReLU → flatten → Linear 256 → ReLU, with the extra
+values appended.
 
 Layouts (safethrow stores every dense weight as [in, out]):
 - Linear: ours = torch.weight.T.
@@ -17,7 +18,8 @@ import torch
 from torch import nn
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
-CNN_FEATURES = 256
+PAPER_CHANNELS = (16, 32)
+PAPER_FEATURES = 256
 
 
 def one_step_env(act, dim):
@@ -37,18 +39,25 @@ def one_step_env(act, dim):
 
 
 class PfrCnn(BaseFeaturesExtractor):
-    def __init__(self, observation_space, side: int, extra: int):
-        super().__init__(observation_space, features_dim=CNN_FEATURES + extra)
-        self.side, self.extra = side, extra
-        s2 = side - 4
-        self.conv1 = nn.Conv2d(1, 16, 3)
-        self.conv2 = nn.Conv2d(16, 32, 3)
-        self.dense = nn.Linear(32 * s2 * s2, CNN_FEATURES)
+    """3×3 convolutions of `channels` outputs, each with ReLU, then a dense layer of `features`
+    with ReLU, the extra values appended (the paper's by default; safethrow's `EncoderSpec`)."""
+
+    def __init__(self, observation_space, side: int, extra: int, channels=PAPER_CHANNELS, features: int = PAPER_FEATURES):
+        super().__init__(observation_space, features_dim=features + extra)
+        self.side, self.extra, self.channels = side, extra, list(channels)
+        self.convs = nn.ModuleList()
+        c_in = 1
+        for c in self.channels:
+            self.convs.append(nn.Conv2d(c_in, c, 3))
+            c_in, side = c, side - 2
+        self.map_side = side
+        self.dense = nn.Linear(c_in * side * side, features)
 
     def forward(self, obs):
         b = obs.shape[0]
-        grid = obs[:, : self.side * self.side].reshape(b, 1, self.side, self.side)
-        h = torch.relu(self.conv2(torch.relu(self.conv1(grid))))
+        h = obs[:, : self.side * self.side].reshape(b, 1, self.side, self.side)
+        for conv in self.convs:
+            h = torch.relu(conv(h))
         f = torch.relu(self.dense(h.flatten(1)))
         return torch.cat([f, obs[:, self.side * self.side :]], dim=1)
 
@@ -80,8 +89,9 @@ def named_modules(prefix, extractor, linears):
     """(our name, module, kind) for an encoder (if a PfrCnn) followed by named Linear layers."""
     out = []
     if isinstance(extractor, PfrCnn):
-        out += [(f"{prefix}.encoder.conv1", extractor.conv1, "conv"), (f"{prefix}.encoder.conv2", extractor.conv2, "conv"),
-                (f"{prefix}.encoder.dense", extractor.dense, ("dense", 32, extractor.side - 4))]
+        c_ins = [1] + extractor.channels[:-1]
+        out += [(f"{prefix}.encoder.conv{i + 1}", conv, ("conv", c_in)) for i, (conv, c_in) in enumerate(zip(extractor.convs, c_ins))]
+        out.append((f"{prefix}.encoder.dense", extractor.dense, ("dense", extractor.channels[-1], extractor.map_side)))
     out += [(f"{prefix}.{name}", m, "linear") for name, m in linears]
     return out
 
@@ -91,7 +101,7 @@ def to_ours(kind, name, tensor):
     a = tensor.detach().cpu().numpy().astype(np.float32)
     if name.endswith("bias"):
         return a
-    if kind == "conv":
+    if kind[0] == "conv":
         return conv_to_ours(a)
     if kind == "linear":
         return np.ascontiguousarray(a.T)
@@ -102,8 +112,8 @@ def to_ours(kind, name, tensor):
 def from_ours(kind, name, a):
     if name.endswith("bias"):
         return a
-    if kind == "conv":
-        return conv_from_ours(a, 1 if name.endswith("conv1.weight") else 16)
+    if kind[0] == "conv":
+        return conv_from_ours(a, kind[1])
     if kind == "linear":
         return np.ascontiguousarray(a.T)
     _, channels, side = kind

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 pub use crate::learning::hyperparams::LearnerConfig;
 pub use crate::pipeline::settings::TrainConfig;
-pub use crate::task::demo::DemoFormat;
+pub use crate::task::demo_format::DemoFormat;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -287,6 +287,10 @@ impl Config {
         }
         if self.pfr.grid > MAX_GRID {
             bail!("grid {} is too large: at most {MAX_GRID} (an M×M field per throw)", self.pfr.grid);
+        }
+        let convs = self.learner.encoder.channels.len();
+        if self.learner.encoder.map_side(self.pfr.grid).is_none() {
+            bail!("grid {} is too small for learner.encoder's {convs} unpadded 3x3 convolutions: at least {}", self.pfr.grid, 2 * convs + 1);
         }
         if !(self.sim.timestep > 0.0 && self.sim.timestep <= 0.01) {
             bail!("sim.timestep {} must be in (0, 0.01] s", self.sim.timestep);

@@ -3,7 +3,7 @@
 use safethrow::learning::agent::Agent;
 use safethrow::learning::buffer::{Batch, ReplayBuffer, Transition};
 use safethrow::learning::hyperparams::{Algo, LearnerConfig};
-use safethrow::learning::nets::InputSpec;
+use safethrow::learning::net_spec::InputSpec;
 
 const ACT: usize = 2;
 

@@ -3,7 +3,7 @@
 //! that `eval` uses it unless told `--policy final`, and that choosing it reads validation scenes
 //! only.
 use safethrow::config::Config;
-use safethrow::learning::nets::InputSpec;
+use safethrow::learning::net_spec::InputSpec;
 use safethrow::pipeline::learner_task::{QuadraticBandit, StepResult, Task};
 use safethrow::pipeline::trainer::Trainer;
 use std::path::{Path, PathBuf};

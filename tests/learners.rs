@@ -3,7 +3,7 @@ use safethrow::config::Config;
 use safethrow::learning::agent::Agent;
 use safethrow::learning::buffer::{ReplayBuffer, Transition};
 use safethrow::learning::hyperparams::{Algo, LearnerConfig};
-use safethrow::learning::nets::InputSpec;
+use safethrow::learning::net_spec::InputSpec;
 use safethrow::learning::params::polyak;
 use safethrow::pipeline::learner_task::{QuadraticBandit, Task};
 use safethrow::pipeline::trainer::Trainer;

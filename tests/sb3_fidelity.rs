@@ -14,7 +14,7 @@ use candle_core::{DType, Device, Tensor};
 use safethrow::learning::agent::Agent;
 use safethrow::learning::buffer::Batch;
 use safethrow::learning::hyperparams::{Algo, LearnerConfig};
-use safethrow::learning::nets::InputSpec;
+use safethrow::learning::net_spec::InputSpec;
 use std::collections::HashMap;
 
 /// Relative L2 error allowed on losses and gradients. Two libraries' f32 arithmetic (summation
@@ -245,4 +245,14 @@ fn reusing_critic_features_changes_only_the_cnn_actor_update() {
         println!("{case}, reuse_critic_features = true, relative difference from SB3 per update: actor loss {}; actor gradient (largest tensor) {}", show(|e| e.0), show(|e| e.1));
         assert!(errs.iter().any(|&(l, g)| l > TOL && g > TOL), "{case}: reusing features made no difference, so the option is not in effect");
     }
+}
+
+/// Each deliberate bug of `scripts/mutation_check.sh` still names code that occurs exactly once,
+/// so a refactor cannot quietly leave the mutation check with nothing to mutate.
+#[test]
+fn every_mutation_of_the_mutation_check_names_code_that_exists() {
+    let out = std::process::Command::new("bash").args(["scripts/mutation_check.sh", "--sites"]).current_dir(env!("CARGO_MANIFEST_DIR")).output().expect("bash");
+    let text = String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "mutation sites missing:\n{text}");
+    assert!(text.contains("mutation sites found once"), "{text}");
 }

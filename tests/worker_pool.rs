@@ -4,7 +4,7 @@
 //! the pool and in the one-thread loop alike. One run, through the CLI, makes MuJoCo warn for real.
 use safethrow::config::Config;
 use safethrow::learning::hyperparams::{Algo, LearnerConfig};
-use safethrow::learning::nets::InputSpec;
+use safethrow::learning::net_spec::InputSpec;
 use safethrow::pipeline::learner_task::{QuadraticBandit, StepResult, Task};
 use safethrow::pipeline::trainer::Trainer;
 use std::sync::atomic::{AtomicBool, Ordering};

@@ -1,6 +1,7 @@
 """Trained safethrow policies in numpy: ``load(path)`` reads a run's ``policy.safetensors`` (the
-actor's weights and the network spec written beside them) and returns an actor that maps an
-observation to its deterministic action, as ``safethrow eval`` throws it."""
+actor's weights, and in the header's metadata the network spec they belong to) and returns an
+actor, built from that spec, that maps an observation to its deterministic action, as
+``safethrow eval`` throws it."""
 from __future__ import annotations
 
 import json
@@ -10,13 +11,16 @@ import struct
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
-SPEC_KEY = "policy.spec"
+SPEC_METADATA = "safethrow.net_spec"
+OLD_SPEC_TENSOR = "policy.spec"  # where files written before the metadata kept the spec
 DTYPES = {"F32": np.float32, "F64": np.float64, "U8": np.uint8}
-KERNEL = 3
+# What a spec written before the encoder and activation were stored means: the paper's network.
+PAPER_ENCODER = {"channels": [16, 32], "kernel": 3, "features": 256}
 
 
-def read_safetensors(path) -> dict:
-    """The tensors of a safetensors file (8-byte little-endian header length, JSON header, data)."""
+def read_safetensors(path) -> tuple[dict, dict]:
+    """(tensors, header metadata) of a safetensors file (8-byte little-endian header length,
+    JSON header, data)."""
     with open(path, "rb") as f:
         raw = f.read()
     if len(raw) < 8:
@@ -26,8 +30,11 @@ def read_safetensors(path) -> dict:
         header = json.loads(raw[8 : 8 + n])
     except (ValueError, UnicodeDecodeError) as e:
         raise ValueError(f"policy {path} has an unreadable header ({e})") from None
+    if not isinstance(header, dict):
+        raise ValueError(f"policy {path} has an unreadable header (not a JSON object)")
     data = raw[8 + n :]
     out = {}
+    metadata = header.get("__metadata__") or {}
     for name, info in header.items():
         if name == "__metadata__":
             continue
@@ -37,29 +44,47 @@ def read_safetensors(path) -> dict:
         if hi > len(data):
             raise ValueError(f"policy {path} is truncated (tensor {name} ends past the file)")
         out[name] = np.frombuffer(data[lo:hi], dtype=DTYPES[info["dtype"]]).reshape(info["shape"]).copy()
-    return out
+    return out, metadata
 
 
 def read_policy(path) -> tuple[dict, dict]:
-    """(spec, tensors) of a policy file; the spec says algorithm, input layout and hidden sizes."""
+    """(spec, tensors) of a policy file. The spec (``NetSpec`` in ``src/learning/net_spec.rs``)
+    says the algorithm, the input layout, the encoder's convolutions and dense width, the hidden
+    widths and the activation."""
     path = os.fspath(path)
     if not os.path.exists(path):
         raise FileNotFoundError(f"policy {path} does not exist")
-    t = read_safetensors(path)
-    if SPEC_KEY not in t:
-        raise ValueError(f"policy {path} has no spec: is it a safethrow policy.safetensors?")
-    return json.loads(t.pop(SPEC_KEY).tobytes()), t
+    t, metadata = read_safetensors(path)
+    if SPEC_METADATA in metadata:
+        spec = json.loads(metadata[SPEC_METADATA])
+    elif OLD_SPEC_TENSOR in t:
+        spec = json.loads(t.pop(OLD_SPEC_TENSOR).tobytes())
+    else:
+        raise ValueError(f"policy {path} has no network spec: is it a safethrow policy.safetensors?")
+    spec.setdefault("encoder", dict(PAPER_ENCODER))
+    spec.setdefault("activation", "relu")
+    if spec["activation"] != "relu" or spec["encoder"]["kernel"] != 3:
+        raise ValueError(f"policy {path} has a network this package cannot build (activation {spec['activation']}, kernel {spec['encoder']['kernel']})")
+    return spec, t
+
+
+def map_sides(spec: dict) -> list[int]:
+    """The grid's side, then the side after each convolution of the spec's encoder."""
+    sides = [spec["input"]["side"]]
+    for _ in spec["encoder"]["channels"]:
+        sides.append(sides[-1] - (spec["encoder"]["kernel"] - 1))
+    return sides
 
 
 def relu(x):
     return np.maximum(x, 0.0)
 
 
-def im2col(x: np.ndarray) -> np.ndarray:
-    """[B, H, W, C] → [B, H−2, W−2, 9·C], columns ordered (ky, kx, c) as safethrow's weights."""
-    win = sliding_window_view(x, (KERNEL, KERNEL), axis=(1, 2))  # [B, H-2, W-2, C, ky, kx]
+def im2col(x: np.ndarray, k: int) -> np.ndarray:
+    """[B, H, W, C] → [B, H−k+1, W−k+1, k·k·C], columns ordered (ky, kx, c) as safethrow's weights."""
+    win = sliding_window_view(x, (k, k), axis=(1, 2))  # [B, H-k+1, W-k+1, C, ky, kx]
     b, h, w, c = win.shape[:4]
-    return win.transpose(0, 1, 2, 4, 5, 3).reshape(b, h, w, KERNEL * KERNEL * c)
+    return win.transpose(0, 1, 2, 4, 5, 3).reshape(b, h, w, k * k * c)
 
 
 class Actor:
@@ -85,10 +110,11 @@ class Actor:
         if self.input["kind"] == "flat":
             return rows
         m, b = self.input["side"], rows.shape[0]
-        grid = rows[:, : m * m].reshape(b, m, m, 1)
-        h1 = self._linear("encoder.conv1", im2col(grid))
-        h2 = self._linear("encoder.conv2", im2col(h1))
-        f = self._linear("encoder.dense", h2.reshape(b, -1))
+        h = rows[:, : m * m].reshape(b, m, m, 1)
+        encoder = self.spec["encoder"]
+        for i in range(len(encoder["channels"])):
+            h = self._linear(f"encoder.conv{i + 1}", im2col(h, encoder["kernel"]))
+        f = self._linear("encoder.dense", h.reshape(b, -1))
         return np.concatenate([f, rows[:, m * m :]], axis=1)
 
     def rows(self, obs) -> np.ndarray:

@@ -12,10 +12,8 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.common.vec_env import VecEnv
 from torch import nn
 
-from .policy import read_policy
+from .policy import PAPER_ENCODER, map_sides, read_policy
 from .vector import Batched
-
-CNN_FEATURES = 256
 
 
 class ThrowVecEnv(VecEnv):
@@ -77,21 +75,27 @@ class ThrowVecEnv(VecEnv):
 
 
 class PfrCnn(BaseFeaturesExtractor):
-    """The paper's PFR encoder: grid (1, M, M) → conv16 3×3 → ReLU → conv32 3×3 → ReLU →
-    flatten → Linear 256 → ReLU, concatenated with the values beside the grid (``proprio``: 13 by default, 269 features).
-    Use with ``MultiInputPolicy`` and ``policy_kwargs=dict(features_extractor_class=PfrCnn)``."""
+    """The PFR encoder of a safethrow network spec, by default the paper's: grid (1, M, M) →
+    conv16 3×3 → ReLU → conv32 3×3 → ReLU → flatten → Linear 256 → ReLU, concatenated with the
+    values beside the grid (``proprio``: 13 by default, 269 features). ``channels`` and
+    ``features`` give other layers (``encoder`` in a spec). Use with ``MultiInputPolicy`` and
+    ``policy_kwargs=dict(features_extractor_class=PfrCnn)``."""
 
-    def __init__(self, observation_space: gym_spaces.Dict):
+    def __init__(self, observation_space: gym_spaces.Dict, channels=tuple(PAPER_ENCODER["channels"]), features: int = PAPER_ENCODER["features"], kernel: int = PAPER_ENCODER["kernel"]):
         side = observation_space["grid"].shape[-1]
         extra = observation_space["proprio"].shape[0]
-        super().__init__(observation_space, features_dim=CNN_FEATURES + extra)
-        s2 = side - 4
-        self.conv1 = nn.Conv2d(1, 16, 3)
-        self.conv2 = nn.Conv2d(16, 32, 3)
-        self.dense = nn.Linear(32 * s2 * s2, CNN_FEATURES)
+        super().__init__(observation_space, features_dim=features + extra)
+        self.convs = nn.ModuleList()
+        c_in = 1
+        for c in channels:
+            self.convs.append(nn.Conv2d(c_in, c, kernel))
+            c_in, side = c, side - (kernel - 1)
+        self.dense = nn.Linear(c_in * side * side, features)
 
     def forward(self, obs: dict) -> torch.Tensor:
-        h = torch.relu(self.conv2(torch.relu(self.conv1(obs["grid"]))))
+        h = obs["grid"]
+        for conv in self.convs:
+            h = torch.relu(conv(h))
         f = torch.relu(self.dense(h.flatten(1)))
         return torch.cat([f, obs["proprio"]], dim=1)
 
@@ -137,36 +141,43 @@ def actor_state_dict(path) -> dict:
         sd[f"mu.{2 * n_hidden}.weight"] = linear_to_torch(t["actor.mu.weight"])
         sd[f"mu.{2 * n_hidden}.bias"] = torch.from_numpy(t["actor.mu.bias"].copy())
     if spec["input"]["kind"] == "grid":
-        s2 = spec["input"]["side"] - 4
         fe = "features_extractor."
-        sd[fe + "conv1.weight"] = conv_to_torch(t["actor.encoder.conv1.weight"], 1)
-        sd[fe + "conv1.bias"] = torch.from_numpy(t["actor.encoder.conv1.bias"].copy())
-        sd[fe + "conv2.weight"] = conv_to_torch(t["actor.encoder.conv2.weight"], 16)
-        sd[fe + "conv2.bias"] = torch.from_numpy(t["actor.encoder.conv2.bias"].copy())
-        sd[fe + "dense.weight"] = dense_after_conv_to_torch(t["actor.encoder.dense.weight"], s2, 32)
+        channels = spec["encoder"]["channels"]
+        for i, c_in in enumerate([1] + channels[:-1]):
+            sd[fe + f"convs.{i}.weight"] = conv_to_torch(t[f"actor.encoder.conv{i + 1}.weight"], c_in)
+            sd[fe + f"convs.{i}.bias"] = torch.from_numpy(t[f"actor.encoder.conv{i + 1}.bias"].copy())
+        sd[fe + "dense.weight"] = dense_after_conv_to_torch(t["actor.encoder.dense.weight"], map_sides(spec)[-1], channels[-1])
         sd[fe + "dense.bias"] = torch.from_numpy(t["actor.encoder.dense.bias"].copy())
     return sd
 
 
+def policy_kwargs(spec: dict) -> dict:
+    """SB3 ``policy_kwargs`` for the network a safethrow spec describes."""
+    kwargs = dict(net_arch=list(spec["hidden"]), activation_fn=nn.ReLU)
+    if spec["input"]["kind"] == "grid":
+        e = spec["encoder"]
+        kwargs["features_extractor_class"] = PfrCnn
+        kwargs["features_extractor_kwargs"] = dict(channels=tuple(e["channels"]), features=e["features"], kernel=e["kernel"])
+    return kwargs
+
+
 def model_for(path, env):
-    """A fresh SB3 model of the policy's algorithm and network (``MultiInputPolicy`` with
-    ``PfrCnn`` for PFR, ``MlpPolicy`` for EPR) on ``env``, with the policy loaded into its actor."""
+    """A fresh SB3 model of the policy's algorithm and network, built from its spec
+    (``MultiInputPolicy`` with ``PfrCnn`` for PFR, ``MlpPolicy`` for EPR), on ``env``, with the
+    policy loaded into its actor."""
     from stable_baselines3 import DDPG, SAC, TD3
 
     spec, _ = read_policy(path)
     algo = {"sac": SAC, "td3": TD3, "ddpg": DDPG}[spec["algo"]]
-    kwargs = dict(net_arch=list(spec["hidden"]))
-    policy = "MlpPolicy"
-    if spec["input"]["kind"] == "grid":
-        policy, kwargs["features_extractor_class"] = "MultiInputPolicy", PfrCnn
-    model = algo(policy, env, policy_kwargs=kwargs, learning_starts=0, device="cpu", seed=0)
+    policy = "MultiInputPolicy" if spec["input"]["kind"] == "grid" else "MlpPolicy"
+    model = algo(policy, env, policy_kwargs=policy_kwargs(spec), learning_starts=0, device="cpu", seed=0)
     load_actor(model, path)
     return model
 
 
 def load_actor(model, path) -> None:
     """Loads a safethrow policy into ``model.actor`` of an SB3 SAC, TD3 or DDPG model built with
-    the same network (``net_arch`` = the policy's hidden sizes; ``PfrCnn`` for PFR)."""
+    the same network (``policy_kwargs(spec)``)."""
     missing, unexpected = model.actor.load_state_dict(actor_state_dict(path), strict=False)
     if missing or unexpected:
         raise ValueError(f"policy {path} does not fit this SB3 actor (missing {missing}, unexpected {unexpected})")

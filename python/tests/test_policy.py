@@ -1,5 +1,6 @@
 """Trained policies from Python: the numpy actor takes the Rust evaluation's action per scene."""
 import csv
+import json
 
 import numpy as np
 import pytest
@@ -11,9 +12,9 @@ from conftest import REPO
 RUNS = REPO / "results" / "runs"
 
 
-def eval_throws(cli, run, obstacles, tmp_path, episodes=20):
+def eval_throws(cli, run, obstacles, tmp_path, episodes=20, policy="best"):
     out = tmp_path / "throws.csv"
-    cli("eval", "--run", str(run), "--objects", "milk", "--obstacles", str(obstacles), "--episodes", str(episodes), "--csv", str(tmp_path / "grid.csv"), "--episodes-csv", str(out))
+    cli("eval", "--run", str(run), "--objects", "milk", "--obstacles", str(obstacles), "--episodes", str(episodes), "--csv", str(tmp_path / "grid.csv"), "--episodes-csv", str(out), "--policy", policy)
     with open(out) as f:
         return list(csv.DictReader(f))
 
@@ -80,3 +81,32 @@ def test_sb3_sac_trains_on_the_pfr_vec_env_with_pfrcnn():
     model.learn(total_timesteps=24)
     assert model.num_timesteps == 24 and model.replay_buffer.size() == 12
     assert isinstance(model.actor.features_extractor, PfrCnn)
+
+
+def test_a_network_the_spec_changes_trains_saves_and_acts_alike_in_python(cli, tmp_path):
+    """The network is what the policy file's spec says: a third convolution and other widths are a
+    config change, and numpy (and SB3, when installed) build them from the file and take the
+    actions `safethrow eval` takes."""
+    cfg = tmp_path / "three_convs.json"
+    learner = {"algo": "td3", "hidden": [32, 24], "learning_starts": 24, "batch_size": 16, "encoder": {"channels": [4, 6, 8], "features": 20}}
+    cfg.write_text(json.dumps({"learner": learner, "train": {"repr": "pfr", "obstacles": "mixed"}, "pfr": {"grid": 9}}))
+    run = tmp_path / "run"
+    cli("train", "--config", str(cfg), "--steps", "64", "--workers", "1", "--learner-threads", "1", "--eval-every", "0", "--eval-episodes", "20", "--out", str(run))
+    path = run / "policy.safetensors"
+    spec, tensors = policy_mod.read_policy(path)
+    assert spec["encoder"] == {"channels": [4, 6, 8], "kernel": 3, "features": 20} and spec["hidden"] == [32, 24]
+    assert tensors["actor.encoder.conv3.weight"].shape == (9 * 6, 8) and tensors["actor.encoder.dense.weight"].shape == (3 * 3 * 8, 20)
+    actor = policy_mod.load(path)
+    env = safethrow.ThrowEnv("milk", 3, "pfr", config=run / "config.json")
+    rows = eval_throws(cli, run, 3, tmp_path, episodes=8, policy="final")
+    obs = [env.reset(seed=int(row["scene_seed"]))[0] for row in rows]
+    rust = np.array([[float(row[f"a{k}"]) for k in range(4)] for row in rows], np.float32)
+    ours = np.stack([actor(o) for o in obs])
+    np.testing.assert_allclose(ours, rust, atol=1e-5, rtol=0)
+    assert np.ptp(rust, axis=0).max() > 1e-3, "the actions must differ between scenes for the check to mean anything"
+    try:
+        from safethrow.sb3 import model_for
+    except ImportError:
+        return
+    model = model_for(path, env)
+    np.testing.assert_allclose(np.stack([model.predict(o, deterministic=True)[0] for o in obs]), rust, atol=1e-5, rtol=0)

@@ -1,6 +1,6 @@
 use crate::config::Config;
 use crate::experiments::baseline::survey;
-use crate::pipeline::parallel::default_workers;
+use crate::pipeline::settings::default_workers;
 use crate::report::pfr_png::write_pfr_png;
 use crate::task::env::ThrowEnv;
 use crate::task::objects::{ObjectKind, parse_list};

@@ -28,7 +28,7 @@ pub struct LearnerArgs {
 }
 
 /// The config, input layout and thread count a learner benchmark runs with.
-fn learner_setup(mut cfg: Config, args: &LearnerArgs) -> Result<(Config, crate::learning::nets::InputSpec, usize)> {
+fn learner_setup(mut cfg: Config, args: &LearnerArgs) -> Result<(Config, crate::learning::net_spec::InputSpec, usize)> {
     cfg.learner.algo = args.algo;
     cfg.learner.precision = args.precision;
     cfg.pfr.grid = args.grid;
@@ -36,7 +36,7 @@ fn learner_setup(mut cfg: Config, args: &LearnerArgs) -> Result<(Config, crate::
     if !(args.seconds > 0.0) {
         bail!("--seconds must be positive");
     }
-    let threads = args.threads.unwrap_or_else(crate::pipeline::parallel::default_workers).max(1);
+    let threads = args.threads.unwrap_or_else(crate::pipeline::settings::default_workers).max(1);
     // SAFETY: set before any other thread of this process exists.
     unsafe { crate::learning::blas::set_learner_threads(threads) };
     let obstacles = crate::pipeline::settings::Obstacles::Fixed(args.obstacles);
@@ -153,7 +153,7 @@ pub fn run(cfg: Config, what: What) -> Result<()> {
             if scenes == 0 || obstacles == 0 {
                 bail!("--scenes and --obstacles must be at least 1");
             }
-            let workers = workers.unwrap_or_else(crate::pipeline::parallel::default_workers);
+            let workers = workers.unwrap_or_else(crate::pipeline::settings::default_workers);
             let r = crate::experiments::arcs::arc_study(&cfg, object.parse()?, obstacles, scenes, seed, workers)?;
             if json {
                 return print_json(&r);
@@ -222,7 +222,7 @@ pub fn run(cfg: Config, what: What) -> Result<()> {
             cfg.learner.algo = algo;
             cfg.pfr.grid = grid;
             cfg.validate()?;
-            let threads = threads.unwrap_or_else(crate::pipeline::parallel::default_workers).max(1);
+            let threads = threads.unwrap_or_else(crate::pipeline::settings::default_workers).max(1);
             // SAFETY: set before any other thread of this process exists.
             unsafe { crate::learning::blas::set_learner_threads(threads) };
             let (rows, r) = crate::experiments::bench_precision::compare_precisions(&cfg, repr, obstacles, crate::task::objects::ObjectKind::Milk, updates, transitions, seed)?;

@@ -1,7 +1,8 @@
 use super::{print_json, say};
 use crate::config::Config;
 use crate::task::action_box::ActionBox;
-use crate::task::demo::{Demo, ReleaseSource, SynthSpec};
+use crate::task::demo::{Demo, SynthSpec};
+use crate::task::demo_format::ReleaseSource;
 use crate::task::kernel::Kernel;
 use anyhow::{Context, Result};
 use rand::SeedableRng;
@@ -43,7 +44,7 @@ pub enum What {
         file: Option<PathBuf>,
         /// Joint columns: actual_q (measured) or target_q (setpoints).
         #[arg(long, value_enum)]
-        joints: Option<crate::task::demo::JointSource>,
+        joints: Option<crate::task::demo_format::JointSource>,
         /// The release from this column (a gripper signal, high while holding unless
         /// --release-low-while-holding) ...
         #[arg(long, conflicts_with = "release_time")]

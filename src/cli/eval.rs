@@ -3,7 +3,7 @@
 use super::{print_json, say};
 use crate::config::Config;
 use crate::experiments::handover::{Decision, decide, judged};
-use crate::pipeline::parallel::default_workers;
+use crate::pipeline::settings::default_workers;
 use crate::pipeline::best_policy::{BestRecord, PolicyChoice, chosen_files, read_record};
 use crate::pipeline::run_dir::{Conditions, GridCell, evaluate_grid, read_run_config, write_grid_csv, write_throws_csv};
 use crate::pipeline::settings::Obstacles;

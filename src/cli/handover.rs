@@ -4,7 +4,7 @@
 use super::{print_json, say};
 use crate::config::Config;
 use crate::experiments::handover::{HandoverCell, HandoverPlan, run_handover};
-use crate::pipeline::parallel::default_workers;
+use crate::pipeline::settings::default_workers;
 use crate::pipeline::atomic_file::replace_atomically;
 use crate::pipeline::run_dir::read_run_config;
 use crate::report::roc_plot::plot_roc;

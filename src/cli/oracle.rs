@@ -1,7 +1,8 @@
 use super::{print_json, say};
 use crate::config::Config;
 use crate::experiments::oracle::{OracleResult, OracleSettings, solve};
-use crate::pipeline::parallel::{default_workers, map_with_envs};
+use crate::pipeline::parallel::map_with_envs;
+use crate::pipeline::settings::default_workers;
 use crate::task::objects::ObjectKind;
 use anyhow::{Result, bail};
 use serde::Serialize;

@@ -191,7 +191,7 @@ pub fn run(_cfg: Config, what: What) -> Result<()> {
             say!("{} points; diagnosis.md and diagnosis.csv in {}", points.len(), out.display())
         }
         What::Levels { csv, out, title } => {
-            let series = crate::report::level_plot::read_levels(&csv)?;
+            let series = crate::experiments::levels::read_levels(&csv)?;
             crate::report::level_plot::plot_levels(&series, &title, &out)?;
             say!("{} sources drawn to {}", series.len(), out.display())
         }

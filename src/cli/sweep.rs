@@ -168,7 +168,7 @@ pub fn run(_cfg: Config, what: What) -> Result<()> {
             // SAFETY: set before any other thread of this process exists.
             unsafe { crate::learning::blas::set_learner_threads(if tc.sync { 1 } else { tc.learner_threads }) };
             let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::Relaxed));
-            let workers = eval_workers.unwrap_or_else(crate::pipeline::parallel::default_workers).max(1);
+            let workers = eval_workers.unwrap_or_else(crate::pipeline::settings::default_workers).max(1);
             let total = selected.len();
             let mut finished = 0usize;
             let complete = run_cells(&spec, &selected, thread_plan, workers, &INTERRUPTED, |event| {

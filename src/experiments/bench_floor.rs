@@ -12,7 +12,7 @@ use crate::learning::agent::Agent;
 use crate::learning::blas::{self, DirectConv, Operand, ProductShape, record_products};
 use crate::learning::conv::{K, out_side, thread_ranges};
 use crate::learning::conv_direct::{self, Geometry};
-use crate::learning::nets::InputSpec;
+use crate::learning::net_spec::InputSpec;
 use anyhow::Result;
 use rand::{Rng, SeedableRng};
 use serde::Serialize;

@@ -3,7 +3,7 @@
 use crate::config::Config;
 use crate::learning::agent::Agent;
 use crate::learning::buffer::{ReplayBuffer, Transition};
-use crate::learning::nets::InputSpec;
+use crate::learning::net_spec::InputSpec;
 use anyhow::Result;
 use rand::{Rng, SeedableRng};
 use serde::Serialize;

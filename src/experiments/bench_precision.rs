@@ -7,7 +7,7 @@
 use crate::config::Config;
 use crate::learning::agent::{Agent, UpdateStats};
 use crate::learning::buffer::{ReplayBuffer, Transition};
-use crate::learning::nets::InputSpec;
+use crate::learning::net_spec::InputSpec;
 use crate::learning::precision::Precision;
 use crate::pipeline::settings::{Obstacles, Repr};
 use crate::pipeline::learner_task::{Task, ThrowTask};

@@ -3,6 +3,7 @@
 //! validation curve, one point per evaluation, and on the training throws' curve, one point per
 //! 1000 steps), and test success per object and obstacle count (mean over seeds, 95 % interval of
 //! a single seed), beside the paper's numbers (milk, three obstacles; its convergence steps).
+use super::levels::LevelRow;
 use super::table1::OBJECTS;
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
@@ -240,8 +241,7 @@ pub fn write_csv(a: &GridAblation, path: &Path) -> Result<()> {
 
 /// Success against grid side for each object at `obstacles`, and the paper's points, as the
 /// rows a level plot draws (x = grid side).
-pub fn success_series(a: &GridAblation, obstacles: usize) -> BTreeMap<String, Vec<crate::report::level_plot::LevelRow>> {
-    use crate::report::level_plot::LevelRow;
+pub fn success_series(a: &GridAblation, obstacles: usize) -> BTreeMap<String, Vec<LevelRow>> {
     let mut series: BTreeMap<String, Vec<LevelRow>> = BTreeMap::new();
     for p in a.points.iter().filter(|p| p.obstacles == obstacles) {
         let row = LevelRow { source: p.object.clone(), level: p.grid as f64, success: p.success, ci95_lo: p.ci95_lo, ci95_hi: p.ci95_hi };

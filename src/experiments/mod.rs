@@ -8,6 +8,7 @@ pub mod failures;
 pub mod fidelity;
 pub mod grid_ablation;
 pub mod handover;
+pub mod levels;
 pub mod oracle;
 pub mod saturation;
 pub mod scene_capacity;

@@ -4,7 +4,8 @@
 use super::adam::Adam;
 use super::buffer::Batch;
 use super::hyperparams::{Algo, LearnerConfig};
-use super::nets::{ActorNet, CriticNet, InputSpec};
+use super::net_spec::{InputSpec, NetSpec};
+use super::nets::{ActorNet, CriticNet};
 use super::noise::normal_tensor;
 use super::params::{ParamBuilder, ParamSet};
 use super::policy::{Explore, Policy};
@@ -13,28 +14,7 @@ use anyhow::{Context, Result, bail};
 use candle_core::{Device, Tensor};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
-
-/// What a policy file must match to be loaded: algorithm, input layout and widths.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct NetSpec {
-    pub algo: Algo,
-    pub input: InputSpec,
-    pub act_dim: usize,
-    pub hidden: Vec<usize>,
-    pub n_critics: usize,
-}
-
-impl NetSpec {
-    pub fn describe(&self) -> String {
-        let input = match self.input {
-            InputSpec::Flat { dim } => format!("EPR with {dim} inputs"),
-            InputSpec::Grid { side, extra } => format!("PFR grid {side}×{side} + {extra} values"),
-        };
-        format!("{} on {input}, hidden {:?}", self.algo.name(), self.hidden)
-    }
-}
 
 /// SAC's learned entropy coefficient α = exp(log α).
 pub struct Entropy {
@@ -89,13 +69,14 @@ impl Agent {
     pub fn new(hp: &LearnerConfig, input: InputSpec, act_dim: usize, seed: u64) -> Result<Self> {
         hp.validate()?;
         let hp = hp.resolved(act_dim, matches!(input, InputSpec::Grid { .. }));
-        let spec = NetSpec { algo: hp.algo, input, act_dim, hidden: hp.hidden.clone(), n_critics: hp.n_critics() };
+        let spec = NetSpec::new(&hp, input, act_dim);
+        spec.validate()?;
         let mut init = ChaCha8Rng::seed_from_u64(seed);
         let mut pb = ParamBuilder::new("actor", &mut init);
-        let actor = ActorNet::new(&mut pb, input, &hp.hidden, act_dim, hp.algo == Algo::Sac, hp.precision)?;
+        let actor = ActorNet::new(&mut pb, &spec, hp.precision)?;
         let actor_p = pb.build()?;
         let mut pb = ParamBuilder::new("critic", &mut init);
-        let critic = CriticNet::new(&mut pb, input, &hp.hidden, act_dim, hp.n_critics(), hp.precision)?;
+        let critic = CriticNet::new(&mut pb, &spec, hp.precision)?;
         let critic_p = pb.build()?;
         let lr = hp.learning_rate;
         let entropy = if hp.algo == Algo::Sac {

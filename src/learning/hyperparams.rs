@@ -1,6 +1,7 @@
 //! Learner hyperparameters. Defaults are the paper's table (Stable-Baselines3's semantics); keys
 //! left unset (`null`) take the chosen algorithm's default when the config is resolved.
 use super::precision::Precision;
+use anyhow::{Result, ensure};
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize, clap::ValueEnum)]
@@ -83,6 +84,9 @@ pub struct LearnerConfig {
     /// Extension: the actor's Adam learning rate, when not `learning_rate`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub actor_learning_rate: Option<f64>,
+    /// The PFR encoder's layers (the paper's unless set; left out of a written config then).
+    #[serde(skip_serializing_if = "EncoderSpec::is_paper")]
+    pub encoder: EncoderSpec,
 }
 
 fn unset_or_zero(v: &Option<f64>) -> bool {
@@ -118,6 +122,7 @@ impl Default for LearnerConfig {
             actor_preact_penalty: None,
             actor_reads_critic_encoder: false,
             actor_learning_rate: None,
+            encoder: EncoderSpec::default(),
         }
     }
 }
@@ -168,8 +173,7 @@ impl LearnerConfig {
         }
     }
 
-    pub fn validate(&self) -> anyhow::Result<()> {
-        use anyhow::ensure;
+    pub fn validate(&self) -> Result<()> {
         ensure!(!self.hidden.is_empty() && self.hidden.iter().all(|&h| h > 0), "learner.hidden must list positive layer widths");
         ensure!(self.learning_rate > 0.0, "learner.learning_rate must be positive");
         ensure!(self.batch_size() > 0, "learner.batch_size must be positive");
@@ -184,6 +188,47 @@ impl LearnerConfig {
         ensure!(self.init_ent_coef > 0.0, "learner.init_ent_coef must be positive");
         ensure!(self.actor_preact_penalty.is_none_or(|l| l >= 0.0 && l.is_finite()), "learner.actor_preact_penalty must be a finite non-negative number");
         ensure!(self.actor_learning_rate.is_none_or(|lr| lr > 0.0 && lr.is_finite()), "learner.actor_learning_rate must be positive");
+        ensure!(self.hidden.iter().all(|&h| h <= MAX_WIDTH), "learner.hidden widths must be at most {MAX_WIDTH}");
+        self.encoder.validate()
+    }
+}
+
+/// The PFR encoder: 3×3 convolutions (valid padding, stride 1) with these output channels, each
+/// followed by the activation, then a dense layer of `features` units, its output joined by the
+/// values beside the grid. The paper's: 16 and 32 channels, 256 features.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EncoderSpec {
+    pub channels: Vec<usize>,
+    /// The convolutions' kernel side; the layer code has 3×3 only (`conv::K`).
+    pub kernel: usize,
+    pub features: usize,
+}
+
+impl Default for EncoderSpec {
+    fn default() -> Self {
+        Self { channels: vec![16, 32], kernel: super::conv::K, features: 256 }
+    }
+}
+
+impl EncoderSpec {
+    pub fn is_paper(&self) -> bool {
+        *self == Self::default()
+    }
+
+    /// The side of the feature map after the convolutions, for a `side`×`side` grid.
+    pub fn map_side(&self, side: usize) -> Option<usize> {
+        side.checked_sub(self.channels.len() * (self.kernel - 1)).filter(|&s| s > 0)
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        ensure!(self.kernel == super::conv::K, "learner.encoder.kernel must be {} (the convolutions are {0}×{0}), got {}", super::conv::K, self.kernel);
+        ensure!(!self.channels.is_empty() && self.channels.iter().all(|&c| (1..=MAX_WIDTH).contains(&c)), "learner.encoder.channels must list 1 to {MAX_WIDTH} channels per convolution, at least one convolution");
+        ensure!((1..=MAX_WIDTH).contains(&self.features), "learner.encoder.features must be 1 to {MAX_WIDTH}");
         Ok(())
     }
 }
+
+/// The widest layer a spec may name (the paper's are 256): a bound, so that a mistyped width
+/// is an error rather than gigabytes of weights.
+pub const MAX_WIDTH: usize = 4096;

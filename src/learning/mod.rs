@@ -12,6 +12,7 @@ pub mod denormals;
 pub mod dense;
 pub mod hyperparams;
 pub mod tensor_storage;
+pub mod net_spec;
 pub mod nets;
 pub mod noise;
 pub mod param_grads;

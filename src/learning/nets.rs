@@ -1,38 +1,16 @@
-//! The actor and critic networks of the paper's table: an encoder (EPR: the observation as is;
-//! PFR: a two-layer CNN over the M×M grid, a 256-unit layer, then the kernel block appended)
-//! followed by 2×256 ReLU MLPs. Parameters live outside (see `params`), so `forward` takes them.
+//! The actor and critic networks a `NetSpec` describes (the paper's table by default): an encoder
+//! (EPR: the observation as is; PFR: 3×3 convolutions over the M×M grid, a dense layer, then the
+//! kernel block appended) followed by ReLU MLPs. Parameters live outside (see `params`), so
+//! `forward` takes them.
 use super::chain::{ChainOp, Layer};
 use super::conv::{self, Conv3x3};
 use super::dense::LinearOp;
+use super::hyperparams::EncoderSpec;
+use super::net_spec::{InputSpec, NetSpec};
 use super::params::ParamBuilder;
 use super::precision::Precision;
 use anyhow::{Context, Result};
 use candle_core::{D, Tensor};
-use serde::{Deserialize, Serialize};
-
-/// What the networks read: the layout of one observation row.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case", tag = "kind")]
-pub enum InputSpec {
-    /// A flat vector (EPR).
-    Flat { dim: usize },
-    /// A side×side grid (row-major) followed by `extra` values (PFR + the kernel block).
-    Grid { side: usize, extra: usize },
-}
-
-impl InputSpec {
-    pub fn dim(&self) -> usize {
-        match *self {
-            InputSpec::Flat { dim } => dim,
-            InputSpec::Grid { side, extra } => side * side + extra,
-        }
-    }
-}
-
-/// Width of the PFR encoder's dense layer (the paper's "final linear layer").
-const CNN_FEATURES: usize = 256;
-const CONV1: usize = 16;
-const CONV2: usize = 32;
 
 /// y = x·W + b with W stored [in, out], initialised as PyTorch's nn.Linear.
 #[derive(Debug, Clone)]
@@ -114,39 +92,42 @@ impl Mlp {
 #[derive(Debug, Clone)]
 pub enum Encoder {
     Flat { dim: usize },
-    Cnn { side: usize, extra: usize, conv1: Linear, conv2: Linear, dense: Linear, precision: Precision },
+    /// `convs[i]` has `channels[i]` outputs; `dense` reads the last one's map flattened.
+    Cnn { side: usize, extra: usize, convs: Vec<Linear>, channels: Vec<usize>, dense: Linear, features: usize, precision: Precision },
 }
 
 impl Encoder {
-    pub fn new(pb: &mut ParamBuilder, input: InputSpec, precision: Precision) -> Result<Self> {
+    /// Parameters `encoder.conv1` … `encoder.convN`, `encoder.dense` (weight and bias each).
+    pub fn new(pb: &mut ParamBuilder, input: InputSpec, spec: &EncoderSpec, precision: Precision) -> Result<Self> {
         Ok(match input {
             InputSpec::Flat { dim } => Encoder::Flat { dim },
             InputSpec::Grid { side, extra } => {
-                let s2 = conv::out_side(conv::out_side(side));
-                Encoder::Cnn {
-                    side,
-                    extra,
-                    conv1: Linear::new(pb, "encoder.conv1", conv::K * conv::K, CONV1)?,
-                    conv2: Linear::new(pb, "encoder.conv2", conv::K * conv::K * CONV1, CONV2)?,
-                    dense: Linear::new(pb, "encoder.dense", s2 * s2 * CONV2, CNN_FEATURES)?,
-                    precision,
+                let map = spec.map_side(side).with_context(|| format!("a {side}×{side} grid is too small for {} convolutions", spec.channels.len()))?;
+                let mut c_in = 1;
+                let mut convs = Vec::new();
+                for (i, &c) in spec.channels.iter().enumerate() {
+                    convs.push(Linear::new(pb, &format!("encoder.conv{}", i + 1), conv::K * conv::K * c_in, c)?);
+                    c_in = c;
                 }
+                let dense = Linear::new(pb, "encoder.dense", map * map * c_in, spec.features)?;
+                Encoder::Cnn { side, extra, convs, channels: spec.channels.clone(), dense, features: spec.features, precision }
             }
         })
     }
 
-    /// Where its weights sit in the network's parameter list: conv1, conv2, dense (w, b each).
+    /// Where its weights sit in the network's parameter list: each convolution, then the dense
+    /// layer (w, b each).
     pub fn param_indices(&self) -> Vec<usize> {
         match self {
             Encoder::Flat { .. } => Vec::new(),
-            Encoder::Cnn { conv1, conv2, dense, .. } => [conv1, conv2, dense].iter().flat_map(|l| [l.w, l.b]).collect(),
+            Encoder::Cnn { convs, dense, .. } => convs.iter().chain([dense]).flat_map(|l| [l.w, l.b]).collect(),
         }
     }
 
     pub fn out_dim(&self) -> usize {
         match self {
             Encoder::Flat { dim } => *dim,
-            Encoder::Cnn { extra, .. } => CNN_FEATURES + extra,
+            Encoder::Cnn { extra, features, .. } => features + extra,
         }
     }
 
@@ -155,16 +136,19 @@ impl Encoder {
     pub fn forward(&self, p: &[Tensor], obs: &Tensor) -> Result<Tensor> {
         match self {
             Encoder::Flat { .. } => Ok(obs.clone()),
-            Encoder::Cnn { side, extra, conv1, conv2, dense, precision } => {
-                let s1 = conv::out_side(*side);
+            Encoder::Cnn { side, extra, convs, channels, dense, precision, .. } => {
                 let threads = super::blas::threads();
                 let grid = obs.narrow(1, 0, side * side)?.contiguous()?.detach();
                 let b = grid.dim(0)?;
-                let op1 = conv1.conv_op(p, b, Conv3x3 { h: *side, w: *side, c: 1, relu: true, threads, bf16: false }, *precision)?;
-                let op2 = conv2.conv_op(p, b, Conv3x3 { h: s1, w: s1, c: CONV1, relu: true, threads, bf16: false }, *precision)?;
-                let op3 = dense.linear_op(p, b, true, *precision)?;
-                let layers = vec![Layer::Conv(op1), Layer::Conv(op2), Layer::Dense(op3)];
-                let f = chain(&grid, layers, vec![conv1.params(p)?, conv2.params(p)?, dense.params(p)?])?;
+                let (mut s, mut c) = (*side, 1);
+                let mut layers = Vec::new();
+                for (conv, &out) in convs.iter().zip(channels) {
+                    layers.push(Layer::Conv(conv.conv_op(p, b, Conv3x3 { h: s, w: s, c, relu: true, threads, bf16: false }, *precision)?));
+                    (s, c) = (conv::out_side(s), out);
+                }
+                layers.push(Layer::Dense(dense.linear_op(p, b, true, *precision)?));
+                let params = convs.iter().chain([dense]).map(|l| l.params(p)).collect::<Result<_>>()?;
+                let f = chain(&grid, layers, params)?;
                 Ok(Tensor::cat(&[&f, &obs.narrow(1, side * side, *extra)?], 1)?)
             }
         }
@@ -181,14 +165,15 @@ pub struct ActorNet {
 }
 
 impl ActorNet {
-    pub fn new(pb: &mut ParamBuilder, input: InputSpec, hidden: &[usize], act_dim: usize, gaussian: bool, precision: Precision) -> Result<Self> {
-        let encoder = Encoder::new(pb, input, precision)?;
+    /// The actor `spec` describes: Gaussian for SAC, deterministic for TD3 and DDPG.
+    pub fn new(pb: &mut ParamBuilder, spec: &NetSpec, precision: Precision) -> Result<Self> {
+        let encoder = Encoder::new(pb, spec.input, &spec.encoder, precision)?;
         let mut sizes = vec![encoder.out_dim()];
-        sizes.extend_from_slice(hidden);
+        sizes.extend_from_slice(&spec.hidden);
         let trunk = Mlp::new(pb, "latent_pi", &sizes, true, precision)?;
         let last = *sizes.last().unwrap_or(&encoder.out_dim());
-        let mu = Linear::new(pb, "mu", last, act_dim)?;
-        let log_std = if gaussian { Some(Linear::new(pb, "log_std", last, act_dim)?) } else { None };
+        let mu = Linear::new(pb, "mu", last, spec.act_dim)?;
+        let log_std = if spec.gaussian_actor() { Some(Linear::new(pb, "log_std", last, spec.act_dim)?) } else { None };
         Ok(Self { encoder, trunk, mu, log_std })
     }
 
@@ -254,12 +239,13 @@ pub struct CriticNet {
 }
 
 impl CriticNet {
-    pub fn new(pb: &mut ParamBuilder, input: InputSpec, hidden: &[usize], act_dim: usize, n_heads: usize, precision: Precision) -> Result<Self> {
-        let encoder = Encoder::new(pb, input, precision)?;
-        let mut sizes = vec![encoder.out_dim() + act_dim];
-        sizes.extend_from_slice(hidden);
+    /// The critic `spec` describes: `n_critics` Q-heads.
+    pub fn new(pb: &mut ParamBuilder, spec: &NetSpec, precision: Precision) -> Result<Self> {
+        let encoder = Encoder::new(pb, spec.input, &spec.encoder, precision)?;
+        let mut sizes = vec![encoder.out_dim() + spec.act_dim];
+        sizes.extend_from_slice(&spec.hidden);
         sizes.push(1);
-        let heads = (0..n_heads).map(|i| Mlp::new(pb, &format!("qf{i}"), &sizes, false, precision)).collect::<Result<_>>()?;
+        let heads = (0..spec.n_critics).map(|i| Mlp::new(pb, &format!("qf{i}"), &sizes, false, precision)).collect::<Result<_>>()?;
         Ok(Self { encoder, heads })
     }
 

@@ -3,7 +3,7 @@
 //! rows); `QuadraticBandit` is a known-optimum task for tests of the learners and the pipeline.
 use super::settings::{MIXED_MAX, Obstacles, Repr};
 use crate::config::Config;
-use crate::learning::nets::InputSpec;
+use crate::learning::net_spec::InputSpec;
 use crate::task::env::ThrowEnv;
 use crate::task::objects::ObjectKind;
 use crate::task::observation;

@@ -49,8 +49,3 @@ pub fn map_with_state<S, T: Send>(
     all.sort_by_key(|(i, _)| *i);
     Ok(all.into_iter().map(|(_, t)| t).collect())
 }
-
-/// Threads to use when the user did not say: the machine's cores.
-pub fn default_workers() -> usize {
-    std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
-}

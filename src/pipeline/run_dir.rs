@@ -10,7 +10,7 @@ use super::settings::{Obstacles, Repr};
 use super::learner_task::{Task, ThrowTask, input_spec};
 use super::trainer::{CHECKPOINT, CRITIC, POLICY, Trainer};
 use crate::config::{Config, PerturbConfig, PfrState};
-use crate::learning::agent::NetSpec;
+use crate::learning::net_spec::NetSpec;
 use crate::task::objects::ObjectKind;
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
@@ -191,13 +191,7 @@ pub fn evaluate_grid(
         {
             bail!("this EPR policy was trained with {trained} obstacles and reads only that many; evaluate it with --obstacles {trained} (PFR policies read any count)");
         }
-        let expected = NetSpec {
-            algo: cfg.learner.algo,
-            input: input_spec(&cfg, tc.repr, Obstacles::Fixed(k))?,
-            act_dim: 4,
-            hidden: cfg.learner.hidden.clone(),
-            n_critics: cfg.learner.n_critics(),
-        };
+        let expected = NetSpec::new(&cfg.learner, input_spec(&cfg, tc.repr, Obstacles::Fixed(k))?, 4);
         let make = || -> Result<Box<dyn Task + Send>> { Ok(Box::new(ThrowTask::new(&cfg, tc.repr, object, Obstacles::Fixed(k))?)) };
         let throws = if demo {
             evaluate_episodes(&|_: &[f32]| Ok(vec![0.0f32; 4]), make, episodes, seed, workers)?

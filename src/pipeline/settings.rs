@@ -141,12 +141,12 @@ impl TrainConfig {
         if self.workers > 0 {
             return self.workers;
         }
-        crate::pipeline::parallel::default_workers().saturating_sub(self.learner_threads).max(1)
+        default_workers().saturating_sub(self.learner_threads).max(1)
     }
 
     /// Refuses a thread plan larger than the machine unless asked to oversubscribe.
     pub fn check_thread_budget(&self) -> Result<()> {
-        let cores = crate::pipeline::parallel::default_workers();
+        let cores = default_workers();
         let want = if self.sync { 1 } else { self.resolved_workers() + self.learner_threads };
         if want > cores && !self.oversubscribe {
             bail!(
@@ -157,6 +157,11 @@ impl TrainConfig {
         }
         Ok(())
     }
+}
+
+/// Threads to use when the user did not say: the machine's cores.
+pub fn default_workers() -> usize {
+    std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
 }
 
 #[cfg(test)]

@@ -10,7 +10,7 @@ use super::learner_task::{StepResult, Task};
 use crate::config::Config;
 use crate::learning::agent::{Agent, UpdateStats};
 use crate::learning::buffer::{ReplayBuffer, Transition};
-use crate::learning::nets::InputSpec;
+use crate::learning::net_spec::InputSpec;
 use crate::learning::policy::{Policy, warmup_action};
 use anyhow::{Context, Result};
 use rand::SeedableRng;

@@ -2,39 +2,10 @@
 //! multiple of its cited value so every source shares one axis; 95 % intervals as whiskers.
 use super::canvas::{PALETTE as COLOURS, Rgb};
 use super::learning_curve::Axes;
-use crate::pipeline::run_log::read_csv;
-use anyhow::{Result, bail};
+use crate::experiments::levels::LevelRow;
+use anyhow::Result;
 use std::collections::BTreeMap;
 use std::path::Path;
-
-/// One row of a levels CSV: `source,level,success,ci95_lo,ci95_hi` (level 0 is no error).
-#[derive(Debug, Clone, serde::Deserialize)]
-pub struct LevelRow {
-    pub source: String,
-    pub level: f64,
-    pub success: f64,
-    pub ci95_lo: f64,
-    pub ci95_hi: f64,
-}
-
-/// Reads the rows and groups them per source, each sorted by level.
-pub fn read_levels(path: &Path) -> Result<BTreeMap<String, Vec<LevelRow>>> {
-    let rows: Vec<LevelRow> = read_csv(path)?;
-    if rows.is_empty() {
-        bail!("{}: no rows", path.display());
-    }
-    let mut by_source: BTreeMap<String, Vec<LevelRow>> = BTreeMap::new();
-    for r in rows {
-        if !(r.level >= 0.0 && r.level.is_finite() && (0.0..=1.0).contains(&r.success)) {
-            bail!("{}: source {} has level {} and success {}: levels are ≥ 0, successes in [0, 1]", path.display(), r.source, r.level, r.success);
-        }
-        by_source.entry(r.source.clone()).or_default().push(r);
-    }
-    for rows in by_source.values_mut() {
-        rows.sort_by(|a, b| a.level.total_cmp(&b.level));
-    }
-    Ok(by_source)
-}
 
 pub fn plot_levels(series: &BTreeMap<String, Vec<LevelRow>>, title: &str, path: &Path) -> Result<()> {
     plot_series(series, title, "level / cited level", path)
@@ -69,6 +40,7 @@ pub fn plot_series(series: &BTreeMap<String, Vec<LevelRow>>, title: &str, x_labe
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::experiments::levels::read_levels;
 
     #[test]
     fn levels_group_per_source_in_order_and_bad_rows_are_named() {

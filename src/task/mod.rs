@@ -2,6 +2,7 @@
 //! scenes, observations (EPR and PFR), the paper's reward, and the one-step environment.
 pub mod action_box;
 pub mod demo;
+pub mod demo_format;
 pub mod env;
 pub mod failure;
 pub mod impact;

@@ -3,7 +3,7 @@
 //! a scratch file first, so the path they take is the one a user's file takes.
 use anyhow::Result;
 use safethrow::config::Config;
-use safethrow::learning::agent::NetSpec;
+use safethrow::learning::net_spec::NetSpec;
 use safethrow::pipeline::run_dir::read_run_config;
 use safethrow::pipeline::settings::Obstacles;
 use safethrow::pipeline::learner_task::input_spec;
@@ -69,13 +69,7 @@ fn run_spec(dir: &str) -> NetSpec {
         Obstacles::Fixed(k) => k,
         Obstacles::Mixed => 0,
     };
-    NetSpec {
-        algo: cfg.learner.algo,
-        input: input_spec(&cfg, cfg.train.repr, Obstacles::Fixed(k)).expect("input spec"),
-        act_dim: 4,
-        hidden: cfg.learner.hidden.clone(),
-        n_critics: cfg.learner.n_critics(),
-    }
+    NetSpec::new(&cfg.learner, input_spec(&cfg, cfg.train.repr, Obstacles::Fixed(k)).expect("input spec"), 4)
 }
 
 const SEED_RUNS: [&str; 4] = [
@@ -159,7 +153,8 @@ fn targets(scratch: &Path) -> Vec<Target> {
         name: "demo",
         seeds: seeds(&[files("configs/demos", ".csv"), vec![PathBuf::from("tests/fuzz/seeds/rtde_demo.txt")]].concat(), usize::MAX),
         parse: Box::new(move |input| {
-            use safethrow::task::demo::{Demo, DemoFormat, JointSource, ReleaseSource};
+            use safethrow::task::demo::Demo;
+            use safethrow::task::demo_format::{DemoFormat, JointSource, ReleaseSource};
             put(&path, input)?;
             let formats = [
                 DemoFormat::default(),
@@ -229,7 +224,7 @@ fn targets(scratch: &Path) -> Vec<Target> {
             let a = read_csv::<EvalRow>(&path).map(drop);
             let b = read_csv::<ProgressRow>(&path).map(drop);
             let c = safethrow::pipeline::run_dir::read_grid_csv(&path).map(drop);
-            let d = safethrow::report::level_plot::read_levels(&path).map(drop);
+            let d = safethrow::experiments::levels::read_levels(&path).map(drop);
             a.and(b).and(c).and(d)
         }),
     });
