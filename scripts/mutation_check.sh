@@ -17,7 +17,7 @@ out="$repo/results/mutation_check.txt"
 # The committed tree (HEAD), so edits in progress never leak into the check.
 fresh_copy() {
   rm -rf "$scratch/tree" && mkdir -p "$scratch/tree"
-  git -C "$repo" archive HEAD src tests scripts Cargo.toml Cargo.lock build.rs .cargo | tar -x -C "$scratch/tree"
+  git -C "$repo" archive HEAD src tests scripts python Cargo.toml Cargo.lock build.rs .cargo | tar -x -C "$scratch/tree"
   ln -s "$repo/.mujoco" "$scratch/tree/.mujoco"
   [ -d "$repo/.mkl" ] && ln -s "$repo/.mkl" "$scratch/tree/.mkl"
   return 0

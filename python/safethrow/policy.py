@@ -80,6 +80,13 @@ def relu(x):
     return np.maximum(x, 0.0)
 
 
+def layer_norm(x, gamma, beta, eps=1e-5):
+    """torch.nn.LayerNorm over the last axis (biased variance), as safethrow's layer."""
+    mean = x.mean(axis=-1, keepdims=True, dtype=np.float64)
+    var = ((x - mean) ** 2).mean(axis=-1, keepdims=True)
+    return (((x - mean) / np.sqrt(var + eps)).astype(np.float32) * gamma + beta).astype(np.float32)
+
+
 def im2col(x: np.ndarray, k: int) -> np.ndarray:
     """[B, H, W, C] → [B, H−k+1, W−k+1, k·k·C], columns ordered (ky, kx, c) as safethrow's weights."""
     win = sliding_window_view(x, (k, k), axis=(1, 2))  # [B, H-k+1, W-k+1, C, ky, kx]
@@ -105,6 +112,13 @@ class Actor:
     def _linear(self, name, x, act=True):
         y = x @ self.t[f"actor.{name}.weight"] + self.t[f"actor.{name}.bias"]
         return relu(y) if act else y
+
+    def _hidden(self, name, x):
+        """A hidden layer of the MLP: dense, then (with ``layer_norm``) LayerNorm, then ReLU."""
+        if not self.spec.get("layer_norm"):
+            return self._linear(name, x)
+        y = layer_norm(self._linear(name, x, act=False), self.t[f"actor.{name}.norm.weight"], self.t[f"actor.{name}.norm.bias"])
+        return relu(y)
 
     def _encode(self, rows: np.ndarray) -> np.ndarray:
         if self.input["kind"] == "flat":
@@ -137,7 +151,7 @@ class Actor:
         single = (isinstance(obs, dict) and np.ndim(obs["proprio"]) == 1) or (not isinstance(obs, dict) and np.ndim(obs) == 1)
         h = self._encode(self.rows(obs))
         for i in range(len(self.hidden)):
-            h = self._linear(f"latent_pi.{i}", h)
+            h = self._hidden(f"latent_pi.{i}", h)
         a = np.tanh(self._linear("mu", h, act=False)).astype(np.float32)
         return a[0] if single else a
 

@@ -128,18 +128,24 @@ def actor_state_dict(path) -> dict:
     spec, t = read_policy(path)
     sd = {}
     n_hidden = len(spec["hidden"])
+    # Per hidden layer the Sequential holds Linear, (LayerNorm,) ReLU.
+    stride = 3 if spec.get("layer_norm") else 2
+    tensor = lambda name: torch.from_numpy(t[name].copy())
     for i in range(n_hidden):
-        sd[f"latent_pi.{2 * i}.weight"] = linear_to_torch(t[f"actor.latent_pi.{i}.weight"])
-        sd[f"latent_pi.{2 * i}.bias"] = torch.from_numpy(t[f"actor.latent_pi.{i}.bias"].copy())
+        sd[f"latent_pi.{stride * i}.weight"] = linear_to_torch(t[f"actor.latent_pi.{i}.weight"])
+        sd[f"latent_pi.{stride * i}.bias"] = tensor(f"actor.latent_pi.{i}.bias")
+        if spec.get("layer_norm"):
+            sd[f"latent_pi.{stride * i + 1}.weight"] = tensor(f"actor.latent_pi.{i}.norm.weight")
+            sd[f"latent_pi.{stride * i + 1}.bias"] = tensor(f"actor.latent_pi.{i}.norm.bias")
     if spec["algo"] == "sac":
         for name in ("mu", "log_std"):
             sd[f"{name}.weight"] = linear_to_torch(t[f"actor.{name}.weight"])
-            sd[f"{name}.bias"] = torch.from_numpy(t[f"actor.{name}.bias"].copy())
+            sd[f"{name}.bias"] = tensor(f"actor.{name}.bias")
     else:
         # TD3/DDPG's SB3 actor is one nn.Sequential: hidden layers, the output layer, tanh.
         sd = {k.replace("latent_pi.", "mu."): v for k, v in sd.items()}
-        sd[f"mu.{2 * n_hidden}.weight"] = linear_to_torch(t["actor.mu.weight"])
-        sd[f"mu.{2 * n_hidden}.bias"] = torch.from_numpy(t["actor.mu.bias"].copy())
+        sd[f"mu.{stride * n_hidden}.weight"] = linear_to_torch(t["actor.mu.weight"])
+        sd[f"mu.{stride * n_hidden}.bias"] = tensor("actor.mu.bias")
     if spec["input"]["kind"] == "grid":
         fe = "features_extractor."
         channels = spec["encoder"]["channels"]
@@ -171,8 +177,24 @@ def model_for(path, env):
     algo = {"sac": SAC, "td3": TD3, "ddpg": DDPG}[spec["algo"]]
     policy = "MultiInputPolicy" if spec["input"]["kind"] == "grid" else "MlpPolicy"
     model = algo(policy, env, policy_kwargs=policy_kwargs(spec), learning_starts=0, device="cpu", seed=0)
+    if spec.get("layer_norm"):
+        with_layer_norms(model.actor, spec)
     load_actor(model, path)
     return model
+
+
+def with_layer_norms(actor, spec: dict) -> None:
+    """SB3's MLPs have no norm layers: rebuilds the actor's hidden layers as Linear → LayerNorm →
+    ReLU (``latent_pi`` for SAC, ``mu`` for TD3/DDPG), for acting with a ``layer_norm`` policy (the
+    optimizer built beside it does not see the new modules)."""
+    name = "latent_pi" if spec["algo"] == "sac" else "mu"
+    old = list(getattr(actor, name))
+    layers = []
+    for m in old:
+        layers.append(m)
+        if isinstance(m, nn.Linear) and len(layers) < 3 * len(spec["hidden"]):
+            layers.append(nn.LayerNorm(m.out_features))
+    setattr(actor, name, nn.Sequential(*layers))
 
 
 def load_actor(model, path) -> None:

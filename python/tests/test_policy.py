@@ -83,19 +83,23 @@ def test_sb3_sac_trains_on_the_pfr_vec_env_with_pfrcnn():
     assert isinstance(model.actor.features_extractor, PfrCnn)
 
 
-def test_a_network_the_spec_changes_trains_saves_and_acts_alike_in_python(cli, tmp_path):
-    """The network is what the policy file's spec says: a third convolution and other widths are a
-    config change, and numpy (and SB3, when installed) build them from the file and take the
-    actions `safethrow eval` takes."""
-    cfg = tmp_path / "three_convs.json"
-    learner = {"algo": "td3", "hidden": [32, 24], "learning_starts": 24, "batch_size": 16, "encoder": {"channels": [4, 6, 8], "features": 20}}
+@pytest.mark.parametrize("algo, layer_norm", [("td3", False), ("sac", True)])
+def test_a_network_the_spec_changes_trains_saves_and_acts_alike_in_python(cli, tmp_path, algo, layer_norm):
+    """The network is what the policy file's spec says: a third convolution, other widths and
+    layer norms are a config change, and numpy (and SB3, when installed) build them from the file
+    and take the actions `safethrow eval` takes."""
+    cfg = tmp_path / "changed_network.json"
+    learner = {"algo": algo, "hidden": [32, 24], "learning_starts": 24, "batch_size": 16, "encoder": {"channels": [4, 6, 8], "features": 20}, "layer_norm": layer_norm}
     cfg.write_text(json.dumps({"learner": learner, "train": {"repr": "pfr", "obstacles": "mixed"}, "pfr": {"grid": 9}}))
     run = tmp_path / "run"
     cli("train", "--config", str(cfg), "--steps", "64", "--workers", "1", "--learner-threads", "1", "--eval-every", "0", "--eval-episodes", "20", "--out", str(run))
     path = run / "policy.safetensors"
     spec, tensors = policy_mod.read_policy(path)
-    assert spec["encoder"] == {"channels": [4, 6, 8], "kernel": 3, "features": 20} and spec["hidden"] == [32, 24]
+    assert spec["encoder"] == {"channels": [4, 6, 8], "kernel": 3, "features": 20} and spec["hidden"] == [32, 24] and spec["layer_norm"] == layer_norm
     assert tensors["actor.encoder.conv3.weight"].shape == (9 * 6, 8) and tensors["actor.encoder.dense.weight"].shape == (3 * 3 * 8, 20)
+    if layer_norm:
+        # Trained: the norms' scales have moved off their initial ones.
+        assert tensors["actor.latent_pi.1.norm.weight"].shape == (24,) and not np.allclose(tensors["actor.latent_pi.1.norm.weight"], 1.0)
     actor = policy_mod.load(path)
     env = safethrow.ThrowEnv("milk", 3, "pfr", config=run / "config.json")
     rows = eval_throws(cli, run, 3, tmp_path, episodes=8, policy="final")

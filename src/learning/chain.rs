@@ -1,6 +1,6 @@
-//! A chain of layers (convolutions and dense layers, each with its activation) as one
-//! autograd node: the PFR encoder's conv1 → conv2 → dense, and each MLP (the actor's trunk, every
-//! Q-head).
+//! A chain of layers (convolutions, dense layers and layer norms, each with its activation) as
+//! one autograd node: the PFR encoder's convolutions → dense, and each MLP (the actor's trunk,
+//! every Q-head).
 //!
 //! As one node per layer, candle's backward met each inner activation's gradient with a fresh
 //! zero tensor and an add pass before handing it on (at batch 256: 2.8 and 4 MB for the two
@@ -17,6 +17,7 @@
 //! silent gap.
 use super::conv::Conv3x3;
 use super::dense::LinearOp;
+use super::layer_norm::LayerNormOp;
 use super::tensor_storage::{slice, with_data};
 use super::param_grads::LayerGrads;
 use super::scratch;
@@ -28,6 +29,8 @@ use std::sync::Mutex;
 pub enum Layer {
     Conv(Conv3x3),
     Dense(LinearOp),
+    /// Its "weights and bias" are γ and β.
+    Norm(LayerNormOp),
 }
 
 impl Layer {
@@ -37,6 +40,7 @@ impl Layer {
             Layer::Conv(c) => c.forward_slices(x, w, b, rows, b.len()),
             // forward_slices checks every length against these.
             Layer::Dense(d) => d.forward_slices(x, w, b, rows, x.len() / rows.max(1), b.len()),
+            Layer::Norm(n) => n.forward_slices(x, w, b, rows),
         }
     }
 
@@ -44,6 +48,7 @@ impl Layer {
         match self {
             Layer::Conv(c) => c.backward_slices(x, w, b, y, g, want_dx),
             Layer::Dense(d) => d.backward_slices(x, w, b, y, g, want_dx),
+            Layer::Norm(n) => n.backward_slices(x, w, b, y, g, want_dx),
         }
     }
 }
@@ -159,6 +164,7 @@ mod tests {
             layered = match l {
                 Layer::Conv(c) => layered.apply_op3(pair[0], pair[1], *c)?,
                 Layer::Dense(d) => layered.apply_op3(pair[0], pair[1], *d)?,
+                Layer::Norm(n) => layered.apply_op3(pair[0], pair[1], *n)?,
             };
         }
         let n = t.len();
@@ -212,5 +218,16 @@ mod tests {
         let x = Var::from_vec(ramp(9 * 7, 0.2), (9, 7), &Device::Cpu)?;
         let relu = |relu| Layer::Dense(LinearOp { relu, bf16: false });
         compare(x.as_tensor(), &[relu(true), relu(true), relu(false)], &params, Some(&x))
+    }
+
+    /// A hidden layer with a layer norm (dense → norm + ReLU, twice, then the output layer), as
+    /// `learner.layer_norm` builds the MLPs.
+    #[test]
+    fn a_chain_with_layer_norms_equals_its_layers_as_nodes() -> Result<()> {
+        let params = vars(&[&[7, 12], &[12], &[12], &[12], &[12, 10], &[10], &[10], &[10], &[10, 1], &[1]])?;
+        let x = Var::from_vec(ramp(9 * 7, 0.2), (9, 7), &Device::Cpu)?;
+        let dense = |relu| Layer::Dense(LinearOp { relu, bf16: false });
+        let norm = Layer::Norm(LayerNormOp { relu: true });
+        compare(x.as_tensor(), &[dense(false), norm, dense(false), norm, dense(false)], &params, Some(&x))
     }
 }

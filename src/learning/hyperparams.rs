@@ -87,6 +87,10 @@ pub struct LearnerConfig {
     /// The PFR encoder's layers (the paper's unless set; left out of a written config then).
     #[serde(skip_serializing_if = "EncoderSpec::is_paper")]
     pub encoder: EncoderSpec,
+    /// Extension: a LayerNorm before each hidden ReLU of the actor's and critics' MLPs (as
+    /// DroQ's and CrossQ's critics); off in the paper.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub layer_norm: bool,
 }
 
 fn unset_or_zero(v: &Option<f64>) -> bool {
@@ -123,6 +127,7 @@ impl Default for LearnerConfig {
             actor_reads_critic_encoder: false,
             actor_learning_rate: None,
             encoder: EncoderSpec::default(),
+            layer_norm: false,
         }
     }
 }

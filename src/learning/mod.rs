@@ -11,6 +11,7 @@ pub mod ddpg;
 pub mod denormals;
 pub mod dense;
 pub mod hyperparams;
+pub mod layer_norm;
 pub mod tensor_storage;
 pub mod net_spec;
 pub mod nets;

@@ -49,12 +49,16 @@ pub struct NetSpec {
     pub encoder: EncoderSpec,
     #[serde(default)]
     pub activation: Activation,
+    /// Each MLP layer followed by the activation normalises its output first (dense → LayerNorm
+    /// → ReLU). Files written before it was stored have none.
+    #[serde(default)]
+    pub layer_norm: bool,
 }
 
 impl NetSpec {
     /// The networks `learner` asks for on `input`.
     pub fn new(learner: &LearnerConfig, input: InputSpec, act_dim: usize) -> Self {
-        Self { algo: learner.algo, input, act_dim, hidden: learner.hidden.clone(), n_critics: learner.n_critics(), encoder: learner.encoder.clone(), activation: Activation::Relu }
+        Self { algo: learner.algo, input, act_dim, hidden: learner.hidden.clone(), n_critics: learner.n_critics(), encoder: learner.encoder.clone(), activation: Activation::Relu, layer_norm: learner.layer_norm }
     }
 
     pub fn gaussian_actor(&self) -> bool {
@@ -73,7 +77,7 @@ impl NetSpec {
     /// actors alike; the critic count matters only to the critic).
     pub fn fits(&self, other: &NetSpec) -> bool {
         let encoders = self.cnn().is_none() || self.encoder == other.encoder;
-        self.algo == other.algo && self.input == other.input && self.act_dim == other.act_dim && self.hidden == other.hidden && encoders && self.activation == other.activation
+        self.algo == other.algo && self.input == other.input && self.act_dim == other.act_dim && self.hidden == other.hidden && encoders && self.activation == other.activation && self.layer_norm == other.layer_norm
     }
 
     pub fn validate(&self) -> Result<()> {
@@ -92,7 +96,7 @@ impl NetSpec {
             InputSpec::Flat { dim } => format!("EPR with {dim} inputs"),
             InputSpec::Grid { side, extra } => format!("PFR grid {side}×{side} + {extra} values, convolutions {:?} → {}", self.encoder.channels, self.encoder.features),
         };
-        format!("{} on {input}, hidden {:?}", self.algo.name(), self.hidden)
+        format!("{} on {input}, hidden {:?}{}", self.algo.name(), self.hidden, if self.layer_norm { " with layer norms" } else { "" })
     }
 }
 
@@ -105,7 +109,7 @@ mod tests {
     fn an_old_spec_is_the_papers_network() {
         let old = r#"{"algo":"sac","input":{"kind":"grid","side":15,"extra":13},"act_dim":4,"hidden":[256,256],"n_critics":2}"#;
         let spec: NetSpec = serde_json::from_str(old).unwrap();
-        assert!(spec.encoder.is_paper() && spec.activation == Activation::Relu);
+        assert!(spec.encoder.is_paper() && spec.activation == Activation::Relu && !spec.layer_norm);
         spec.validate().unwrap();
     }
 

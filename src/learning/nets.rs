@@ -1,10 +1,11 @@
 //! The actor and critic networks a `NetSpec` describes (the paper's table by default): an encoder
 //! (EPR: the observation as is; PFR: 3×3 convolutions over the M×M grid, a dense layer, then the
-//! kernel block appended) followed by ReLU MLPs. Parameters live outside (see `params`), so
-//! `forward` takes them.
+//! kernel block appended) followed by ReLU MLPs (with a LayerNorm before each ReLU when the spec
+//! says so). Parameters live outside (see `params`), so `forward` takes them.
 use super::chain::{ChainOp, Layer};
 use super::conv::{self, Conv3x3};
 use super::dense::LinearOp;
+use super::layer_norm::LayerNormOp;
 use super::hyperparams::EncoderSpec;
 use super::net_spec::{InputSpec, NetSpec};
 use super::params::ParamBuilder;
@@ -67,25 +68,62 @@ fn chain(x: &Tensor, layers: Vec<Layer>, mut params: Vec<[Tensor; 2]>) -> Result
     Ok(x.apply_op3(&w, &b, ChainOp::new(layers, params)?)?)
 }
 
-/// Linear layers with ReLU between them (and after the last one if `relu_out`), run as one chain.
+/// torch.nn.LayerNorm's scale γ (ones) and shift β (zeros) over `width` features.
+#[derive(Debug, Clone)]
+pub struct Norm {
+    gamma: usize,
+    beta: usize,
+}
+
+impl Norm {
+    pub fn new(pb: &mut ParamBuilder, name: &str, width: usize) -> Result<Self> {
+        let gamma = pb.push(&format!("{name}.weight"), Tensor::ones(width, candle_core::DType::F32, &candle_core::Device::Cpu)?)?;
+        let beta = pb.push(&format!("{name}.bias"), Tensor::zeros(width, candle_core::DType::F32, &candle_core::Device::Cpu)?)?;
+        Ok(Self { gamma, beta })
+    }
+
+    fn params(&self, p: &[Tensor]) -> Result<[Tensor; 2]> {
+        Ok([p[self.gamma].contiguous()?, p[self.beta].contiguous()?])
+    }
+}
+
+/// Linear layers with ReLU between them (and after the last one if `relu_out`), run as one
+/// chain; with `layer_norm`, each layer followed by a ReLU normalises its output first
+/// (dense → LayerNorm → ReLU, its γ and β named `<layer>.norm`).
 #[derive(Debug, Clone)]
 pub struct Mlp {
     layers: Vec<Linear>,
+    norms: Vec<Option<Norm>>,
     relu_out: bool,
     precision: Precision,
 }
 
 impl Mlp {
-    pub fn new(pb: &mut ParamBuilder, name: &str, sizes: &[usize], relu_out: bool, precision: Precision) -> Result<Self> {
-        let layers = sizes.windows(2).enumerate().map(|(i, w)| Linear::new(pb, &format!("{name}.{i}"), w[0], w[1])).collect::<Result<_>>()?;
-        Ok(Self { layers, relu_out, precision })
+    pub fn new(pb: &mut ParamBuilder, name: &str, sizes: &[usize], relu_out: bool, layer_norm: bool, precision: Precision) -> Result<Self> {
+        let n = sizes.len().saturating_sub(1);
+        let mut layers = Vec::new();
+        let mut norms = Vec::new();
+        for (i, w) in sizes.windows(2).enumerate() {
+            layers.push(Linear::new(pb, &format!("{name}.{i}"), w[0], w[1])?);
+            let activated = relu_out || i + 1 < n;
+            norms.push((layer_norm && activated).then(|| Norm::new(pb, &format!("{name}.{i}.norm"), w[1])).transpose()?);
+        }
+        Ok(Self { layers, norms, relu_out, precision })
     }
 
     pub fn forward(&self, p: &[Tensor], x: &Tensor) -> Result<Tensor> {
         let rows = x.dim(0)?;
         let relu = |i: usize| self.relu_out || i + 1 < self.layers.len();
-        let layers = self.layers.iter().enumerate().map(|(i, l)| Ok(Layer::Dense(l.linear_op(p, rows, relu(i), self.precision)?))).collect::<Result<_>>()?;
-        chain(&x.contiguous()?, layers, self.layers.iter().map(|l| l.params(p)).collect::<Result<_>>()?)
+        let (mut layers, mut params) = (Vec::new(), Vec::new());
+        for (i, (l, norm)) in self.layers.iter().zip(&self.norms).enumerate() {
+            layers.push(Layer::Dense(l.linear_op(p, rows, relu(i) && norm.is_none(), self.precision)?));
+            params.push(l.params(p)?);
+            if let Some(norm) = norm {
+                layers.push(Layer::Norm(LayerNormOp { relu: true }));
+                params.push(norm.params(p)?);
+            }
+        }
+        chain(&x.contiguous()?, layers, params)
     }
 }
 
@@ -170,7 +208,7 @@ impl ActorNet {
         let encoder = Encoder::new(pb, spec.input, &spec.encoder, precision)?;
         let mut sizes = vec![encoder.out_dim()];
         sizes.extend_from_slice(&spec.hidden);
-        let trunk = Mlp::new(pb, "latent_pi", &sizes, true, precision)?;
+        let trunk = Mlp::new(pb, "latent_pi", &sizes, true, spec.layer_norm, precision)?;
         let last = *sizes.last().unwrap_or(&encoder.out_dim());
         let mu = Linear::new(pb, "mu", last, spec.act_dim)?;
         let log_std = if spec.gaussian_actor() { Some(Linear::new(pb, "log_std", last, spec.act_dim)?) } else { None };
@@ -245,7 +283,7 @@ impl CriticNet {
         let mut sizes = vec![encoder.out_dim() + spec.act_dim];
         sizes.extend_from_slice(&spec.hidden);
         sizes.push(1);
-        let heads = (0..spec.n_critics).map(|i| Mlp::new(pb, &format!("qf{i}"), &sizes, false, precision)).collect::<Result<_>>()?;
+        let heads = (0..spec.n_critics).map(|i| Mlp::new(pb, &format!("qf{i}"), &sizes, false, spec.layer_norm, precision)).collect::<Result<_>>()?;
         Ok(Self { encoder, heads })
     }
 
