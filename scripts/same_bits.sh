@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Do two builds train the same networks? Short `--sync` runs (bit-for-bit reproducible from the
-# seed) of each check below with binary A and binary B, then `cmp` of their policy and critic
-# files. A refactor that claims "same bits" shows it here.
+# seed) of each check below with binary A and binary B, then their policy and critic files'
+# tensors compared byte for byte (the network spec beside them is left out: it moved from a
+# tensor into the header's metadata). A refactor that claims "same bits" shows it here.
 #
 #   bash scripts/same_bits.sh OLD_BINARY NEW_BINARY [OUT_DIR]
 #
@@ -45,6 +46,22 @@ EOF
   fi
 }
 
+# Whether two safetensors files hold the same tensors, name for name and byte for byte.
+same_tensors() {
+  python3 - "$1" "$2" <<'EOF'
+import json, struct, sys
+def tensors(path):
+    raw = open(path, "rb").read()
+    (n,) = struct.unpack("<Q", raw[:8])
+    header = json.loads(raw[8 : 8 + n])
+    data = raw[8 + n :]
+    return {k: (v["dtype"], v["shape"], data[v["data_offsets"][0] : v["data_offsets"][1]])
+            for k, v in header.items() if k not in ("__metadata__", "policy.spec")}
+a, b = tensors(sys.argv[1]), tensors(sys.argv[2])
+sys.exit(0 if a == b and a else 1)
+EOF
+}
+
 status=0
 for check in "${checks[@]}"; do
   IFS='|' read -r name cfg steps flags <<<"$check"
@@ -57,7 +74,7 @@ for check in "${checks[@]}"; do
   done
   same=yes
   for f in policy.safetensors critic.safetensors; do
-    cmp -s "$out/$name.a/$f" "$out/$name.b/$f" || same=no
+    same_tensors "$out/$name.a/$f" "$out/$name.b/$f" || same=no
   done
   echo "$name ($steps steps, --sync): same bits: $same"
   [ "$same" = yes ] || status=1

@@ -241,6 +241,11 @@ pub const MIN_GRID: usize = 5;
 /// M², so it is refused before anything is built.
 pub const MAX_GRID: usize = 200;
 
+/// `text` parsed as JSON into a `T`, or a one-line error "`what`: the problem, line L column C".
+pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str, what: impl std::fmt::Display) -> Result<T> {
+    serde_json::from_str(text).map_err(|e| anyhow::anyhow!("{what}: {}", json_error(&e)))
+}
+
 /// A JSON error's text on one line: a key or value quoted in it keeps its control characters
 /// escaped (a key holding a newline would otherwise break the error line in two).
 pub fn json_error(e: &serde_json::Error) -> String {
@@ -264,7 +269,7 @@ impl Config {
 
     /// `from_file` on text already read from `path` (named in errors).
     pub fn from_text(text: &str, path: &Path) -> Result<Self> {
-        let cfg: Config = serde_json::from_str(text).map_err(|e| anyhow::anyhow!("config {}: {}", path.display(), json_error(&e)))?;
+        let cfg: Config = parse_json(text, format_args!("config {}", path.display()))?;
         cfg.validate().with_context(|| format!("config {}", path.display()))?;
         Ok(cfg)
     }

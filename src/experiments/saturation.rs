@@ -100,7 +100,7 @@ pub fn read_sb3(dir: &Path) -> Result<Vec<Point>> {
             let Some((algorithm, seed)) = run_name(&stem) else { bail!("{}: an SB3 check is named <algo>-s<seed>.jsonl", file.display()) };
             let text = std::fs::read_to_string(&file).with_context(|| format!("cannot read {}", file.display()))?;
             for (i, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
-                let l: Sb3Line = serde_json::from_str(line).map_err(|e| anyhow::anyhow!("{} line {}: {e}", file.display(), i + 1))?;
+                let l: Sb3Line = crate::config::parse_json(line, format_args!("{} line {}", file.display(), i + 1))?;
                 out.push(Point {
                     source: "sb3".into(),
                     variant: variant.clone(),

@@ -160,7 +160,7 @@ pub fn read_oracle(dir: &Path) -> Result<BTreeMap<usize, f64>> {
             continue;
         }
         let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
-        let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{} is corrupt: {}", path.display(), crate::config::json_error(&e)))?;
+        let v: serde_json::Value = crate::config::parse_json(&text, format_args!("{} is corrupt", path.display()))?;
         let share = v["solvable_fraction"].as_f64().with_context(|| format!("{} has no solvable_fraction", path.display()))?;
         out.insert(k, share);
     }

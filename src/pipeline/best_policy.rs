@@ -113,7 +113,7 @@ pub fn read_record(dir: &Path) -> Result<Option<BestRecord>> {
         return Ok(None);
     }
     let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
-    Ok(Some(serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{} is corrupt: {}", path.display(), crate::config::json_error(&e)))?))
+    Ok(Some(crate::config::parse_json(&text, format_args!("{} is corrupt", path.display()))?))
 }
 
 /// For a run that kept no best policy: whether its final policy is the one the rule would have

@@ -50,8 +50,9 @@ pub fn json_tensor<T: serde::Serialize>(value: &T) -> Result<Tensor> {
     Ok(Tensor::from_vec(bytes.clone(), bytes.len(), &Device::Cpu)?)
 }
 
-pub fn tensor_json<T: for<'de> serde::Deserialize<'de>>(t: &Tensor) -> Result<T> {
-    Ok(serde_json::from_slice(&t.to_vec1::<u8>()?)?)
+/// A record stored as a tensor of JSON bytes (a checkpoint's trainer state, a best record).
+pub fn tensor_json<T: serde::de::DeserializeOwned>(t: &Tensor) -> Result<T> {
+    crate::config::parse_json(&String::from_utf8_lossy(&t.to_vec1::<u8>()?), "a record stored as JSON")
 }
 
 pub fn save_policy(agent: &Agent, path: &Path) -> Result<()> {
@@ -72,10 +73,10 @@ pub fn save_net(names: &[String], tensors: &[Tensor], spec: &NetSpec, path: &Pat
 /// older files kept it in), and its tensors.
 pub fn read_net(path: &Path, what: &str) -> Result<(NetSpec, HashMap<String, Tensor>)> {
     let (mut map, metadata) = load_with_metadata(path, what)?;
-    let unreadable = |e: serde_json::Error| anyhow::anyhow!("{what} {} has an unreadable network spec ({})", path.display(), crate::config::json_error(&e));
+    let unreadable = format!("{what} {} has an unreadable network spec", path.display());
     let spec: NetSpec = match (metadata.get(SPEC_METADATA), map.remove(OLD_SPEC_TENSOR)) {
-        (Some(json), _) => serde_json::from_str(json).map_err(unreadable)?,
-        (None, Some(t)) => serde_json::from_slice(&t.to_vec1::<u8>()?).map_err(unreadable)?,
+        (Some(json), _) => crate::config::parse_json(json, &unreadable)?,
+        (None, Some(t)) => crate::config::parse_json(&String::from_utf8_lossy(&t.to_vec1::<u8>()?), &unreadable)?,
         (None, None) => bail!("{what} {} has no network spec: is it a safethrow {what} file?", path.display()),
     };
     spec.validate().with_context(|| format!("{what} {} has an invalid network spec", path.display()))?;

@@ -33,7 +33,7 @@ pub fn read_run_config(dir: &Path) -> Result<Config> {
     }
     let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read config {}", path.display()))?;
     let mut cfg = Config::from_text(&text, &path)?;
-    let raw: serde_json::Value = serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{} is not JSON: {}", path.display(), crate::config::json_error(&e)))?;
+    let raw: serde_json::Value = crate::config::parse_json(&text, format_args!("{} is not JSON", path.display()))?;
     if raw.get("pfr").and_then(|p| p.get("state")).is_none() {
         // Nor had it a pre-tanh penalty (a key of the same change).
         cfg.pfr.state = PfrState::KernelObject;
@@ -139,7 +139,7 @@ pub struct SceneChanges {
 impl Conditions {
     pub fn read(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-        serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {}", path.display(), crate::config::json_error(&e)))
+        crate::config::parse_json(&text, path.display())
     }
 
     pub fn apply(&self, cfg: &mut Config) -> Result<()> {

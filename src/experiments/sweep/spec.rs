@@ -90,7 +90,7 @@ pub struct Cell {
 impl SweepSpec {
     pub fn load(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).with_context(|| format!("cannot read sweep {}", path.display()))?;
-        let spec: SweepSpec = serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("sweep {}: {}", path.display(), crate::config::json_error(&e)))?;
+        let spec: SweepSpec = crate::config::parse_json(&text, format_args!("sweep {}", path.display()))?;
         spec.validate().with_context(|| format!("sweep {}", path.display()))?;
         Ok(spec)
     }

@@ -37,7 +37,7 @@ pub fn cell_status(spec: &SweepSpec, cell: &Cell, dir: &Path) -> Result<CellStat
         return Ok(CellStatus::Pending);
     }
     let text = std::fs::read_to_string(&record).with_context(|| format!("cannot read {}", record.display()))?;
-    let r: CellRecord = serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{} is corrupt: {}", record.display(), crate::config::json_error(&e)))?;
+    let r: CellRecord = crate::config::parse_json(&text, format_args!("{} is corrupt", record.display()))?;
     ensure!(r.id == cell.id, "{} belongs to cell '{}', not '{}': a foreign folder", record.display(), r.id, cell.id);
     let now = spec.cell_hash(cell)?;
     if r.hash != now {
