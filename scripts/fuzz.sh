@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The long fuzzing run: every parser's campaign for MINUTES (per parser), on a build whose code
 # carries SanitizerCoverage's 8-bit counters, so inputs that reach new code join the corpus
-# (stable Rust: `-C passes=sancov-module`; the harness is tests/fuzz/, see docs/fuzzing.md).
+# (stable Rust: `-C passes=sancov-module`; the harness is tests/fuzz/, see docs/reliability.md).
 #   bash scripts/fuzz.sh MINUTES [TARGET,TARGET…] [SEED]
 # Writes the per-parser report to results/fuzz/report.txt (or $SAFETHROW_FUZZ_REPORT: inputs run,
 # corpus, counters reached, findings), any finding's input under target/fuzz-findings/<target>/

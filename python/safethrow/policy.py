@@ -35,6 +35,8 @@ def read_safetensors(path) -> tuple[dict, dict]:
     data = raw[8 + n :]
     out = {}
     metadata = header.get("__metadata__") or {}
+    if not isinstance(metadata, dict):
+        raise ValueError(f"policy {path} has an unreadable header (__metadata__ is not an object)")
     for name, info in header.items():
         if name == "__metadata__":
             continue
@@ -56,7 +58,10 @@ def read_policy(path) -> tuple[dict, dict]:
         raise FileNotFoundError(f"policy {path} does not exist")
     t, metadata = read_safetensors(path)
     if SPEC_METADATA in metadata:
-        spec = json.loads(metadata[SPEC_METADATA])
+        try:
+            spec = json.loads(metadata[SPEC_METADATA])
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"policy {path} has an unreadable network spec ({e})") from None
     elif OLD_SPEC_TENSOR in t:
         spec = json.loads(t.pop(OLD_SPEC_TENSOR).tobytes())
     else:
