@@ -86,8 +86,10 @@ if [ "${1:-}" = --sites ]; then
   exit
 fi
 
+# The fidelity comparisons only: the test that checks the mutation sites exist would fail on
+# every mutated tree for its own reason.
 run_test() {
-  (cd "$scratch/tree" && cargo test --release --test sb3_fidelity 2>&1) > "$scratch/log"
+  (cd "$scratch/tree" && cargo test --release --test sb3_fidelity -- --skip every_mutation_of_the_mutation_check 2>&1) > "$scratch/log"
 }
 
 first_failure() {
