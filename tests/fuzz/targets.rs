@@ -247,6 +247,16 @@ fn targets(scratch: &Path) -> Vec<Target> {
     for r in SEED_RUNS {
         nets.extend(files(r, ".safetensors"));
     }
+    // The same networks as today's files write them (the spec in the header's metadata; the
+    // committed runs' files keep it in a tensor).
+    for (i, f) in nets.clone().iter().enumerate() {
+        if let Ok((spec, map)) = safethrow::pipeline::policy_file::read_net(f, "seed") {
+            let (names, tensors): (Vec<String>, Vec<_>) = map.into_iter().unzip();
+            let resaved = s.join(format!("seed-{i}.safetensors"));
+            safethrow::pipeline::policy_file::save_net(&names, &tensors, &spec, &resaved).expect("seed policy in today's format");
+            nets.push(resaved);
+        }
+    }
     let path = s.join("net.safetensors");
     let missing = s.join("no-checkpoint.safetensors");
     out.push(Target {
