@@ -97,6 +97,11 @@ pub struct SimConfig {
     /// The object has left the workspace outside this box (base frame, metres).
     pub workspace_min: [f64; 3],
     pub workspace_max: [f64; 3],
+    /// Once the object has left the hand and the arm provably cannot reach an obstacle, go on
+    /// with the object and the static scene alone (`task::fast_path`; docs/simulation.md).
+    /// False: the whole dual-arm model to the end of every throw, as every result made before
+    /// the key existed (a sweep cell's hash leaves the key out while it is false).
+    pub fast_path: bool,
 }
 
 /// The box of kernel parameters the action a in [-1, 1]^4 maps onto, as half-widths around the
@@ -201,6 +206,7 @@ impl Default for SimConfig {
             post_release_cap: 3.0,
             workspace_min: [-1.5, -2.5, -0.1],
             workspace_max: [4.0, 3.0, 5.0],
+            fast_path: true,
         }
     }
 }

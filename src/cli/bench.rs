@@ -2,6 +2,7 @@ use super::{print_json, say};
 use crate::config::Config;
 use crate::experiments::bench::{Workload, bench_env, read_workload};
 use crate::experiments::fidelity::compare_timesteps;
+use crate::task::objects::ObjectKind;
 use anyhow::{Result, bail};
 
 #[derive(clap::Args, Debug)]
@@ -131,6 +132,23 @@ pub enum What {
         json: bool,
     },
     /// Physics fidelity of the configured timestep against a finer reference.
+    /// The fast path against the full simulation: the same seeded (scene, action) pairs both ways, per object and obstacle count; verdicts, final positions and every disagreement
+    FastPath {
+        #[arg(long, default_value_t = 2000)]
+        pairs: usize,
+        /// Comma-separated objects.
+        #[arg(long, default_value = "milk,banana,coke_can,sneaker")]
+        objects: String,
+        /// Comma-separated obstacle counts.
+        #[arg(long, default_value = "0,3,5")]
+        obstacles: String,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, default_value_t = 1)]
+        workers: usize,
+        #[arg(long)]
+        json: bool,
+    },
     Fidelity {
         /// Timestep to check (s); defaults to the config's.
         #[arg(long)]
@@ -199,6 +217,14 @@ pub fn run(cfg: Config, what: What) -> Result<()> {
                     "{} random throws ({}, {} obstacles): success {:.3}, collision {:.3}, hand contact after release {:.3}, invalid {}",
                     r.throws, r.object, r.obstacles, r.success_rate, r.collision_rate, r.hand_contact_rate, r.invalid
                 )?;
+                if r.fast_path {
+                    say!(
+                        "fast path: {:.0} steps per throw in the full model, {:.3} of throws went on with the object alone, {:.3} came back",
+                        r.mean_full_steps_per_throw, r.handoff_rate, r.fallback_rate
+                    )?;
+                } else {
+                    say!("full simulation (sim.fast_path false)")?;
+                }
                 Ok(())
             }
         }
@@ -270,6 +296,22 @@ pub fn run(cfg: Config, what: What) -> Result<()> {
                 )?;
             }
             Ok(())
+        }
+        What::FastPath { pairs, objects, obstacles, seed, workers, json } => {
+            if pairs == 0 {
+                bail!("--pairs must be at least 1");
+            }
+            let objects = objects.split(',').map(|o| o.trim().parse()).collect::<Result<Vec<ObjectKind>>>()?;
+            let counts = obstacles
+                .split(',')
+                .map(|c| c.trim().parse::<usize>().map_err(|_| anyhow::anyhow!("--obstacles: '{c}' is not a count")))
+                .collect::<Result<Vec<_>>>()?;
+            let cells = crate::experiments::fast_path_check::compare(&cfg, &objects, &counts, pairs, seed, workers)?;
+            if json {
+                print_json(&cells)
+            } else {
+                say!("{}", crate::experiments::fast_path_check::markdown(&cells))
+            }
         }
         What::Fidelity { timestep, reference, throws, seed, json } => {
             let mut cfg = cfg;

@@ -27,6 +27,13 @@ pub struct EnvBench {
     /// Throws whose object touched the gripper again after release.
     pub hand_contact_rate: f64,
     pub invalid: usize,
+    /// `sim.fast_path`, and with it: the full dual-arm model's steps per throw, the share of
+    /// throws that went on with the object alone, and the share that came back to the full
+    /// model (the commanded arm neared the object).
+    pub fast_path: bool,
+    pub mean_full_steps_per_throw: f64,
+    pub handoff_rate: f64,
+    pub fallback_rate: f64,
 }
 
 #[derive(Default, Clone, Copy)]
@@ -37,6 +44,9 @@ struct Tally {
     collisions: usize,
     hand_contacts: usize,
     invalid: usize,
+    full_steps: usize,
+    handoffs: usize,
+    fallbacks: usize,
     seconds: f64,
 }
 
@@ -100,6 +110,9 @@ pub fn bench_env(cfg: &Config, workers: usize, workload: Workload<'_>, object: O
             t.collisions += o.collision as usize;
             t.hand_contacts += (o.arm_contact_after_release > 0.0) as usize;
             t.invalid += !o.valid as usize;
+            t.full_steps += o.full_steps;
+            t.handoffs += o.handoff_t.is_some() as usize;
+            t.fallbacks += o.fell_back as usize;
         }
         t.seconds = start.elapsed().as_secs_f64();
         Ok(t)
@@ -123,5 +136,9 @@ pub fn bench_env(cfg: &Config, workers: usize, workload: Workload<'_>, object: O
         collision_rate: rate(sum(|t| t.collisions)),
         hand_contact_rate: rate(sum(|t| t.hand_contacts)),
         invalid: sum(|t| t.invalid),
+        fast_path: cfg.sim.fast_path,
+        mean_full_steps_per_throw: rate(sum(|t| t.full_steps)),
+        handoff_rate: rate(sum(|t| t.handoffs)),
+        fallback_rate: rate(sum(|t| t.fallbacks)),
     })
 }

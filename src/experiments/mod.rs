@@ -5,6 +5,7 @@ pub mod baseline;
 pub mod bench;
 pub mod drop;
 pub mod failures;
+pub mod fast_path_check;
 pub mod fidelity;
 pub mod grid_ablation;
 pub mod handover;

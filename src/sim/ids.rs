@@ -22,8 +22,29 @@ pub enum GeomKind {
     Fixture,
 }
 
+/// The names every model of the throwing scene has, with or without the arm: the object, the
+/// basket, the obstacle slots and what each geom is.
+#[derive(Debug, Clone)]
+pub struct WorldIds {
+    pub object_body: usize,
+    /// The object's geoms.
+    pub object_geoms: Vec<usize>,
+    /// Farthest any point of the object lies from its body origin (m): |geom offset| + the
+    /// geom's bounding radius, over its geoms.
+    pub object_radius: f64,
+    pub object_qpos: usize,
+    pub object_dof: usize,
+    pub basket_mocap: usize,
+    pub obstacle_body: [usize; OBSTACLE_SLOTS],
+    pub obstacle_mocap: [usize; OBSTACLE_SLOTS],
+    pub obstacle_geom: [usize; OBSTACLE_SLOTS],
+    pub geom_kind: Vec<GeomKind>,
+}
+
+/// The full scene's names: the world's and the throwing arm's.
 #[derive(Debug, Clone)]
 pub struct SceneIds {
+    pub world: WorldIds,
     pub arm_qpos: [usize; 6],
     pub arm_dof: [usize; 6],
     /// Each arm joint's actuator force limit (N·m: the upper end of its actuatorfrcrange).
@@ -33,19 +54,13 @@ pub struct SceneIds {
     pub arm_pos_actuator: [usize; 6],
     pub arm_vel_actuator: [usize; 6],
     pub finger_actuator: [usize; 2],
-    pub object_body: usize,
-    /// Farthest any point of the object lies from its body origin (m): |geom offset| + the
-    /// geom's bounding radius, over its geoms.
-    pub object_radius: f64,
-    pub object_qpos: usize,
-    pub object_dof: usize,
+    /// The arm's joints (pan first), for their anchors.
+    pub arm_joint: [usize; 6],
+    /// The throwing arm's collision geoms (the gripper's included), and which ride on a finger.
+    pub arm_geoms: Vec<usize>,
+    pub arm_geom_on_finger: Vec<bool>,
     pub gripper_body: usize,
     pub grasp_eq: usize,
-    pub basket_mocap: usize,
-    pub obstacle_body: [usize; OBSTACLE_SLOTS],
-    pub obstacle_mocap: [usize; OBSTACLE_SLOTS],
-    pub obstacle_geom: [usize; OBSTACLE_SLOTS],
-    pub geom_kind: Vec<GeomKind>,
 }
 
 fn id(model: &MjModel, kind: MjtObjBase, name: &str) -> Result<usize> {
@@ -61,6 +76,85 @@ fn mocap_of(model: &MjModel, body_name: &str) -> Result<usize> {
     Ok(mid as usize)
 }
 
+impl WorldIds {
+    /// Resolves the world's names; geoms of bodies under `arm_root` (the throwing arm's base,
+    /// absent from a model of the object alone) are the arm's.
+    pub fn resolve(model: &MjModel, arm_root: Option<usize>) -> Result<Self> {
+        let object_joint = id(model, MjtObjBase::mjOBJ_JOINT, "object_free")?;
+        let object_body = id(model, MjtObjBase::mjOBJ_BODY, "object")?;
+        let basket_body = id(model, MjtObjBase::mjOBJ_BODY, "basket")?;
+        let basket_mocap = mocap_of(model, "basket")?;
+        let mut obstacle_mocap = [0; OBSTACLE_SLOTS];
+        let mut obstacle_geom = [0; OBSTACLE_SLOTS];
+        let mut obstacle_body = [0; OBSTACLE_SLOTS];
+        for k in 0..OBSTACLE_SLOTS {
+            let name = format!("obstacle_{k}");
+            obstacle_body[k] = id(model, MjtObjBase::mjOBJ_BODY, &name)?;
+            obstacle_mocap[k] = mocap_of(model, &name)?;
+            obstacle_geom[k] = id(model, MjtObjBase::mjOBJ_GEOM, &name)?;
+        }
+        let floor = id(model, MjtObjBase::mjOBJ_GEOM, "floor")?;
+        // A geom belongs to the throwing arm if its body descends from the arm's base.
+        let parent = model.body_parentid();
+        let in_arm = |mut b: usize| {
+            let Some(root) = arm_root else { return false };
+            if b == root {
+                return false;
+            }
+            loop {
+                if b == root {
+                    return true;
+                }
+                if b == 0 {
+                    return false;
+                }
+                b = parent[b] as usize;
+            }
+        };
+        let geom_kind = model
+            .geom_bodyid()
+            .iter()
+            .enumerate()
+            .map(|(g, &b)| {
+                let b = b as usize;
+                if g == floor {
+                    GeomKind::Floor
+                } else if obstacle_body.contains(&b) {
+                    GeomKind::Obstacle
+                } else if b == object_body {
+                    GeomKind::Object
+                } else if b == basket_body {
+                    GeomKind::Basket
+                } else if in_arm(b) {
+                    GeomKind::Arm
+                } else {
+                    GeomKind::Fixture
+                }
+            })
+            .collect();
+        let object_geoms: Vec<usize> = (0..model.ngeom() as usize).filter(|&g| model.geom_bodyid()[g] as usize == object_body).collect();
+        let object_radius = object_geoms
+            .iter()
+            .map(|&g| {
+                let p = model.geom_pos()[g];
+                (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt() + model.geom_rbound()[g]
+            })
+            .fold(0.0, f64::max);
+        Ok(Self {
+            object_body,
+            object_geoms,
+            object_radius,
+            object_qpos: model.jnt_qposadr()[object_joint] as usize,
+            object_dof: model.jnt_dofadr()[object_joint] as usize,
+            basket_mocap,
+            obstacle_body,
+            obstacle_mocap,
+            obstacle_geom,
+            geom_kind,
+        })
+    }
+}
+
 impl SceneIds {
     pub fn resolve(model: &MjModel) -> Result<Self> {
         let joint = |name: &str| id(model, MjtObjBase::mjOBJ_JOINT, name);
@@ -70,11 +164,13 @@ impl SceneIds {
 
         let mut arm_qpos = [0; 6];
         let mut arm_dof = [0; 6];
+        let mut arm_joint = [0; 6];
         let mut arm_force_limit = [0.0; 6];
         let mut arm_pos_actuator = [0; 6];
         let mut arm_vel_actuator = [0; 6];
         for (k, name) in ARM_JOINTS.iter().enumerate() {
             let j = joint(name)?;
+            arm_joint[k] = j;
             arm_qpos[k] = qpos_of(j);
             arm_dof[k] = dof_of(j);
             arm_force_limit[k] = model.jnt_actfrcrange()[j][1];
@@ -90,59 +186,15 @@ impl SceneIds {
             finger_dof[k] = dof_of(j);
             finger_actuator[k] = actuator(&format!("{name}_pos"))?;
         }
-        let object_joint = joint("object_free")?;
-        let object_body = id(model, MjtObjBase::mjOBJ_BODY, "object")?;
-        let gripper_body = id(model, MjtObjBase::mjOBJ_BODY, "left_gripper")?;
-        let grasp_eq = id(model, MjtObjBase::mjOBJ_EQUALITY, "grasp")?;
-        let basket_body = id(model, MjtObjBase::mjOBJ_BODY, "basket")?;
-        let basket_mocap = mocap_of(model, "basket")?;
-
-        let mut obstacle_mocap = [0; OBSTACLE_SLOTS];
-        let mut obstacle_geom = [0; OBSTACLE_SLOTS];
-        let mut obstacle_bodies = [0; OBSTACLE_SLOTS];
-        for k in 0..OBSTACLE_SLOTS {
-            let name = format!("obstacle_{k}");
-            obstacle_bodies[k] = id(model, MjtObjBase::mjOBJ_BODY, &name)?;
-            obstacle_mocap[k] = mocap_of(model, &name)?;
-            obstacle_geom[k] = id(model, MjtObjBase::mjOBJ_GEOM, &name)?;
-        }
-        let floor = id(model, MjtObjBase::mjOBJ_GEOM, "floor")?;
         let left_base = id(model, MjtObjBase::mjOBJ_BODY, "left_base")?;
-
-        // A geom belongs to the throwing arm if its body descends from left_base.
-        let parent = model.body_parentid();
-        let descends_from = |mut b: usize, root: usize| loop {
-            if b == root {
-                return true;
-            }
-            if b == 0 {
-                return false;
-            }
-            b = parent[b] as usize;
-        };
-        let geom_kind = model
-            .geom_bodyid()
-            .iter()
-            .enumerate()
-            .map(|(g, &b)| {
-                let b = b as usize;
-                if g == floor {
-                    GeomKind::Floor
-                } else if obstacle_bodies.contains(&b) {
-                    GeomKind::Obstacle
-                } else if b == object_body {
-                    GeomKind::Object
-                } else if b == basket_body {
-                    GeomKind::Basket
-                } else if b != left_base && descends_from(b, left_base) {
-                    GeomKind::Arm
-                } else {
-                    GeomKind::Fixture
-                }
-            })
+        let world = WorldIds::resolve(model, Some(left_base))?;
+        let arm_geoms: Vec<usize> = (0..model.ngeom() as usize)
+            .filter(|&g| world.geom_kind[g] == GeomKind::Arm && (model.geom_contype()[g] != 0 || model.geom_conaffinity()[g] != 0))
             .collect();
-
+        let finger_bodies: Vec<usize> = FINGER_JOINTS.iter().map(|n| joint(n).map(|j| model.jnt_bodyid()[j] as usize)).collect::<Result<_>>()?;
+        let arm_geom_on_finger = arm_geoms.iter().map(|&g| finger_bodies.contains(&(model.geom_bodyid()[g] as usize))).collect();
         Ok(Self {
+            world,
             arm_qpos,
             arm_dof,
             arm_force_limit,
@@ -151,26 +203,11 @@ impl SceneIds {
             arm_pos_actuator,
             arm_vel_actuator,
             finger_actuator,
-            object_body,
-            object_radius: model
-                .geom_bodyid()
-                .iter()
-                .enumerate()
-                .filter(|&(_, &b)| b as usize == object_body)
-                .map(|(g, _)| {
-                    let p = model.geom_pos()[g];
-                    (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt() + model.geom_rbound()[g]
-                })
-                .fold(0.0, f64::max),
-            object_qpos: qpos_of(object_joint),
-            object_dof: dof_of(object_joint),
-            gripper_body,
-            grasp_eq,
-            basket_mocap,
-            obstacle_body: obstacle_bodies,
-            obstacle_mocap,
-            obstacle_geom,
-            geom_kind,
+            arm_joint,
+            arm_geoms,
+            arm_geom_on_finger,
+            gripper_body: id(model, MjtObjBase::mjOBJ_BODY, "left_gripper")?,
+            grasp_eq: id(model, MjtObjBase::mjOBJ_EQUALITY, "grasp")?,
         })
     }
 }

@@ -1,11 +1,17 @@
 //! The simulator: MuJoCo through mujoco-rs. It loads the MJCF scene, resolves every name it needs
 //! to ids once, and offers the operations a throw needs (pose the arm, grasp and release, place
 //! basket and obstacles, step, read contacts). It knows nothing of kernels, rewards or learners.
+mod geometry;
 mod ids;
 pub mod log;
+mod object_sim;
 mod object_variant;
+mod scene_model;
 mod simulator;
 
-pub use ids::{GeomKind, SceneIds, ARM_JOINTS, OBSTACLE_SLOTS};
+pub use geometry::{Aabb, Obb, Sphere};
+pub use ids::{GeomKind, SceneIds, WorldIds, ARM_JOINTS, OBSTACLE_SLOTS};
+pub use object_sim::ObjectSim;
 pub use object_variant::ObjectVariant;
-pub use simulator::{BASKET_INNER_HALF_WIDTH, BASKET_WALL, ContactFlags, GraspOffset, Simulator};
+pub use scene_model::ContactFlags;
+pub use simulator::{BASKET_INNER_HALF_WIDTH, BASKET_WALL, GraspOffset, Simulator};

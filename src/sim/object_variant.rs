@@ -3,7 +3,6 @@
 //! sits, and its sliding friction. The model's own values are kept, and the nominal variant
 //! writes them back bit for bit, so an evaluation after randomized training throws the object
 //! as modelled.
-use super::ids::SceneIds;
 use anyhow::{Result, bail};
 use mujoco_rs::prelude::*;
 
@@ -49,8 +48,7 @@ pub struct NominalObject {
 }
 
 impl NominalObject {
-    pub fn capture(model: &MjModel, ids: &SceneIds) -> Self {
-        let body = ids.object_body;
+    pub fn capture(model: &MjModel, body: usize) -> Self {
         let geom_ids: Vec<usize> = model.geom_bodyid().iter().enumerate().filter(|&(_, &b)| b as usize == body).map(|(g, _)| g).collect();
         let geoms = geom_ids
             .iter()

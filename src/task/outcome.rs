@@ -35,7 +35,7 @@ pub struct ThrowOutcome {
     pub d_g_start: f64,
     pub d_r: f64,
     /// Largest gap between a commanded and the actual joint angle during the motion (rad): how
-    /// well the servos track the kernel.
+    /// well the servos track the kernel (until the throw left the full model, on the fast path).
     pub max_tracking_error: f64,
     /// Seconds after release during which the object still touched the arm or gripper (a clean
     /// release leaves the hand at once).
@@ -55,6 +55,12 @@ pub struct ThrowOutcome {
     pub end: &'static str,
     pub sim_time: f64,
     pub steps: usize,
+    /// Of those, the steps of the full dual-arm model (the rest: the object alone).
+    pub full_steps: usize,
+    /// When the throw left the full model for the object alone (None: it never did, or it came
+    /// back because the commanded arm neared the object, `fell_back`).
+    pub handoff_t: Option<f64>,
+    pub fell_back: bool,
     pub warnings: i64,
     /// The first impact and the settling after it.
     pub impact: ImpactStats,

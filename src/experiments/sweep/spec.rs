@@ -34,6 +34,10 @@ pub struct SweepSpec {
     pub validation_seed: u64,
     /// ... and of the test scenes the reported numbers use (nothing else reads them).
     pub test_seed: u64,
+    /// `sim.fast_path` for every cell, over the base config's (the sweeps whose cells were
+    /// trained before the fast path existed pin `false`).
+    #[serde(default)]
+    pub fast_path: Option<bool>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -177,6 +181,9 @@ impl SweepSpec {
         cfg.train.seed = cell.seed;
         cfg.train.steps = cell.steps;
         cfg.train.eval_seed = self.validation_seed;
+        if let Some(fast) = self.fast_path {
+            cfg.sim.fast_path = fast;
+        }
         if let Some(every) = cell.eval_every {
             cfg.train.eval_every = every;
         }
@@ -194,6 +201,12 @@ impl SweepSpec {
         ThreadPlan::default().apply(&mut cfg);
         let files = task_files_digest(&cfg)?;
         let mut config = serde_json::to_value(&cfg)?;
+        // The full simulation is what every cell hashed before `sim.fast_path` existed.
+        if !cfg.sim.fast_path
+            && let Some(sim) = config.get_mut("sim").and_then(|p| p.as_object_mut())
+        {
+            sim.remove("fast_path");
+        }
         if cell.repr == Repr::Epr {
             // EPR never reads `pfr.state`, and its cells were hashed before the key existed.
             if let Some(pfr) = config.get_mut("pfr").and_then(|p| p.as_object_mut()) {

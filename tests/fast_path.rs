@@ -1,0 +1,69 @@
+//! The fast path (`sim.fast_path`) against the full simulation: the same verdicts, the object's
+//! path to the millimetre, and no handoff for a throw whose arm can still reach an obstacle.
+mod common;
+use safethrow::config::Config;
+use safethrow::task::env::ThrowEnv;
+use safethrow::task::objects::ObjectKind;
+use safethrow::task::scene::{Obstacle, Scene};
+
+fn envs() -> (ThrowEnv, ThrowEnv) {
+    let mut full = Config::default();
+    full.sim.fast_path = false;
+    let mut fast = Config::default();
+    fast.sim.fast_path = true;
+    (ThrowEnv::new(&full).unwrap(), ThrowEnv::new(&fast).unwrap())
+}
+
+/// Random throws at 3 obstacles: every verdict the same, the final positions of nearly all
+/// within a millimetre (the object's equations are the same in both models), and most throws
+/// leave the full model (or the check would be empty).
+#[test]
+fn the_fast_path_gives_the_full_simulations_outcomes() {
+    let (mut full, mut fast) = envs();
+    let mut rng = common::rng(11);
+    let (mut close, mut handoffs, n) = (0, 0, 60);
+    for i in 0..n {
+        let a = common::random_action(&mut rng);
+        full.reset(5000 + i, ObjectKind::Milk, 3).unwrap();
+        fast.reset(5000 + i, ObjectKind::Milk, 3).unwrap();
+        let (x, y) = (full.step(&a, false).unwrap(), fast.step(&a, false).unwrap());
+        assert_eq!((x.success, x.collision, x.landed), (y.success, y.collision, y.landed), "scene {}: {} against {}", 5000 + i, x.end, y.end);
+        assert_eq!(x.handoff_t, None, "the full simulation never leaves the full model");
+        let d: f64 = (0..3).map(|k| (x.final_pos[k] - y.final_pos[k]).powi(2)).sum::<f64>().sqrt();
+        close += (d < 1e-3) as usize;
+        handoffs += y.handoff_t.is_some() as usize;
+    }
+    assert!(close >= n as usize * 9 / 10, "{close} of {n} final positions within 1 mm");
+    assert!(handoffs >= n as usize / 3, "{handoffs} of {n} throws left the full model");
+}
+
+/// An obstacle where the hand ends its follow-through: no random throw of the default task
+/// puts the arm into an obstacle after the release (none in 600 at 5 obstacles), so the test
+/// builds one. The fast path must keep such a throw in the full model and see the arm's hit.
+#[test]
+fn an_arm_that_can_reach_an_obstacle_keeps_the_throw_in_the_full_model() {
+    let (mut full, mut fast) = envs();
+    let mut rng = common::rng(12);
+    let mut arm_hits = 0;
+    for i in 0..5u64 {
+        let a = common::random_action(&mut rng);
+        full.reset(9000 + i, ObjectKind::Milk, 0).unwrap();
+        let basket = full.scene().unwrap().basket;
+        // The hand's place at the end of the motion, as commanded.
+        let p = full.action_box().params(&a).unwrap();
+        let (end_pose, _) = full.kernel().setpoint(&p, p.duration);
+        let mut spheres = Vec::new();
+        full.sim(ObjectKind::Milk).unwrap().arm_spheres(&end_pose, safethrow::task::env::FINGER_OPEN, &mut spheres);
+        let hand = spheres.iter().max_by(|x, y| x.levers[0].total_cmp(&y.levers[0])).unwrap().centre;
+        // A box in the hand's way there, on the side away from the robot.
+        let centre = [hand[0] + 0.08, hand[1], hand[2]];
+        let scene = Scene::new(basket, vec![Obstacle { centre, half_size: [0.05, 0.05, 0.05] }]);
+        full.reset_to_scene(ObjectKind::Milk, scene.clone()).unwrap();
+        fast.reset_to_scene(ObjectKind::Milk, scene).unwrap();
+        let (x, y) = (full.step(&a, false).unwrap(), fast.step(&a, false).unwrap());
+        assert_eq!(y.handoff_t, None, "throw {i}: left the full model with an obstacle beside the hand's path");
+        assert_eq!((x.success, x.collision, x.landed), (y.success, y.collision, y.landed), "throw {i}");
+        arm_hits += (x.collision && x.first_obstacle_contact.is_none()) as usize;
+    }
+    assert!(arm_hits >= 2, "only {arm_hits} of 5 arms hit the box: it is not in their way");
+}
