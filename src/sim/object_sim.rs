@@ -82,13 +82,15 @@ impl ObjectSim {
         self.scene.park_obstacle(slot);
     }
 
-    /// Takes the object's state (free joint position and velocity) at simulated time `time`,
-    /// with the scene as placed since the last `reset`, and reads the static geoms' bounds.
-    pub fn start(&mut self, qpos: &[f64; 7], qvel: &[f64; 6], time: f64) {
+    /// Takes the object's state (free joint position and velocity, and the solver's warm start
+    /// for it) at simulated time `time`, with the scene as placed since the last `reset`, and
+    /// reads the static geoms' bounds.
+    pub fn start(&mut self, qpos: &[f64; 7], qvel: &[f64; 6], warm_start: &[f64; 6], time: f64) {
         let d = &mut self.scene.data;
         let (a, v) = (self.scene.world.object_qpos, self.scene.world.object_dof);
         d.qpos_mut()[a..a + 7].copy_from_slice(qpos);
         d.qvel_mut()[v..v + 6].copy_from_slice(qvel);
+        d.qacc_warmstart_mut()[v..v + 6].copy_from_slice(warm_start);
         d.set_time(time);
         d.kinematics();
         self.statics.clear();

@@ -140,10 +140,12 @@ impl SceneModel {
         [qvel[d], qvel[d + 1], qvel[d + 2]]
     }
 
-    /// The object's free-joint state: position and orientation (7), velocity (6).
-    pub fn object_state(&self) -> ([f64; 7], [f64; 6]) {
+    /// The object's free-joint state: position and orientation (7), velocity (6), and the
+    /// constraint solver's warm start for its dofs (6).
+    pub fn object_state(&self) -> ([f64; 7], [f64; 6], [f64; 6]) {
         let (a, d) = (self.world.object_qpos, self.world.object_dof);
-        (std::array::from_fn(|k| self.data.qpos()[a + k]), std::array::from_fn(|k| self.data.qvel()[d + k]))
+        let dofs = |v: &[f64]| std::array::from_fn(|k| v[d + k]);
+        (std::array::from_fn(|k| self.data.qpos()[a + k]), dofs(self.data.qvel()), dofs(self.data.qacc_warmstart()))
     }
 
     /// The object's radius as thrown (the variant may scale it).

@@ -241,8 +241,8 @@ impl Simulator {
         self.scene.object_vel()
     }
 
-    /// The object's free-joint state (position and quaternion, velocity).
-    pub fn object_state(&self) -> ([f64; 7], [f64; 6]) {
+    /// The object's free-joint state (position and quaternion, velocity, solver warm start).
+    pub fn object_state(&self) -> ([f64; 7], [f64; 6], [f64; 6]) {
         self.scene.object_state()
     }
 
@@ -272,6 +272,11 @@ impl Simulator {
     /// Puts back a state `save_state` took: the simulation goes on from there bit for bit.
     pub fn restore_state(&mut self, buf: &[f64]) -> Result<()> {
         self.scene.data.set_state(buf, STATE).map_err(|e| anyhow::anyhow!("restoring a saved state: {e}"))
+    }
+
+    /// How many collision geoms the throwing arm has.
+    pub fn arm_geom_count(&self) -> usize {
+        self.ids.arm_geoms.len()
     }
 
     /// The throwing arm's collision geoms as spheres (their bounding spheres) with the arm posed

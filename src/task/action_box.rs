@@ -57,6 +57,11 @@ impl ActionBox {
         Ok(b)
     }
 
+    /// The longest motion an action can ask for (s).
+    pub fn max_duration(&self) -> f64 {
+        self.demo.duration + self.cfg.duration_halfwidth
+    }
+
     /// Maps an action onto kernel parameters; rejects actions outside [-1, 1]^4 or not finite.
     /// The demonstration's release time as a fraction of its duration (a = 0's fraction).
     pub fn demo_fraction(&self) -> f64 {

@@ -181,7 +181,10 @@ impl ThrowEnv {
         let object = self.current()?.object;
         if self.cfg.sim.fast_path && self.fast_paths[object.index()].is_none() {
             let path = object.mjcf_file(&self.mjcf_dir);
-            self.fast_paths[object.index()] = Some(FastPath::new(ObjectSim::load(&path, self.cfg.sim.timestep, self.cfg.scene.basket_scale)?));
+            let object_sim = ObjectSim::load(&path, self.cfg.sim.timestep, self.cfg.scene.basket_scale)?;
+            let max_duration = self.action_box.max_duration();
+            let sim = self.sims[object.index()].as_ref().context("step before reset")?;
+            self.fast_paths[object.index()] = Some(FastPath::new(object_sim, sim, max_duration));
         }
         let Self { cfg, kernel, sims, fast_paths, episode, .. } = self;
         let episode = episode.as_ref().context("step before reset")?;

@@ -25,6 +25,11 @@ pub const OBJECT_TRACKING_BOUND: [f64; 6] = [0.011, 0.025, 0.013, 0.024, 0.012, 
 const SAMPLE_STEPS: usize = 5;
 /// Added to every distance test (m).
 const SLACK: f64 = 0.005;
+/// A throw leaves the full model only with this much more room between the commanded arm and
+/// the object than the guard asks for afterwards (m): without it, a hand still closing in on the
+/// object trips the guard a few steps later (measured: 0.19 of milk throws at 0 obstacles came
+/// back; none with 1 cm).
+pub const HANDOFF_CLEARANCE: f64 = 0.01;
 /// At least this much finger travel is assumed left (m): a finger that reaches its stop
 /// rebounds a little.
 pub const FINGER_REBOUND: f64 = 0.003;
@@ -42,9 +47,8 @@ struct Grown {
     finger: bool,
 }
 
-/// The sweep of one throw; its buffers are kept from throw to throw, so a throw allocates
-/// nothing once they have grown.
-#[derive(Default)]
+/// The sweep of one throw; its buffers are kept from throw to throw, sized once for the longest
+/// motion, so a throw allocates nothing.
 pub struct ArmSweep {
     t0: f64,
     sample_dt: f64,
@@ -57,6 +61,12 @@ pub struct ArmSweep {
 }
 
 impl ArmSweep {
+    /// Buffers for motions up to `max_duration` (s) at timestep `dt`, of an arm of `geoms` geoms.
+    pub fn new(max_duration: f64, dt: f64, geoms: usize) -> Self {
+        let samples = (max_duration / (SAMPLE_STEPS as f64 * dt)).ceil() as usize + 2;
+        ArmSweep { t0: 0.0, sample_dt: 0.0, geoms: 0, spheres: Vec::with_capacity(samples * geoms), poses: Vec::with_capacity(samples), scratch: Vec::with_capacity(geoms) }
+    }
+
     /// Poses the commanded arm from `t0` (the current time; `q_cmd` the command then) to the
     /// end of the motion. False if a grown sphere reaches an obstacle: the arm might still hit
     /// one, so the throw stays in the full model.

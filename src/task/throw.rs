@@ -5,7 +5,7 @@
 //! (`sim::ObjectSim`); should the commanded arm come near the flying object after all, the throw
 //! goes back to the full model from the state it left, as if it had never left.
 use super::action_box::MAX_JOINT_SPEED;
-use super::fast_path::{ArmSweep, FINGER_REBOUND};
+use super::fast_path::{ArmSweep, FINGER_REBOUND, HANDOFF_CLEARANCE};
 use super::impact::ImpactTracker;
 use super::kernel::{Kernel, KernelParams};
 use super::outcome::{Release, ThrowOutcome, TracePoint};
@@ -16,6 +16,8 @@ use crate::sim::{ContactFlags, GraspOffset, OBSTACLE_SLOTS, Obb, ObjectSim, Obje
 
 /// Trace sampling interval (s).
 const TRACE_DT: f64 = 0.01;
+/// A follow-through not certified clear of the obstacles is tried again after this many steps.
+const RECERTIFY_STEPS: usize = 25;
 
 /// What a throw is: its scene, where and how the object is held, the object as thrown.
 pub struct ThrowSetup<'a> {
@@ -118,8 +120,12 @@ pub struct FastPath {
 }
 
 impl FastPath {
-    pub fn new(object_sim: ObjectSim) -> Self {
-        Self { object_sim, sweep: ArmSweep::default(), state: Vec::new(), boxes: Vec::with_capacity(8) }
+    /// For throws up to `max_duration` (s) with the arm of `sim`.
+    pub fn new(object_sim: ObjectSim, sim: &Simulator, max_duration: f64) -> Self {
+        let mut state = Vec::new();
+        sim.save_state(&mut state);
+        let sweep = ArmSweep::new(max_duration, sim.timestep(), sim.arm_geom_count());
+        Self { object_sim, sweep, state, boxes: Vec::with_capacity(8) }
     }
 }
 
@@ -210,8 +216,12 @@ pub fn run_throw(sim: &mut Simulator, mut fast: Option<&mut FastPath>, kernel: &
             if tally.release.is_none() {
                 continue;
             }
-            if releasing
+            // Certify at the release, and while that fails again every RECERTIFY_STEPS steps:
+            // the rest of the follow-through is shorter each time.
+            let since_release = ((t - tally.release.as_ref().map_or(t, |r| r.t)) / dt).round() as usize;
+            if !certified
                 && !fell_back
+                && since_release.is_multiple_of(RECERTIFY_STEPS)
                 && let Some(f) = fast.as_deref_mut()
             {
                 certified = f.sweep.certify(sim, kernel, p, (t, q_cmd), scene, setup.finger_open);
@@ -221,14 +231,15 @@ pub fn run_throw(sim: &mut Simulator, mut fast: Option<&mut FastPath>, kernel: &
                 end = e;
                 break 'full;
             }
-            // Leave when the object touches nothing and the commanded arm is out of its reach.
+            // Leave once the commanded arm is out of the object's reach (whatever else it touches:
+            // the object alone has the same contacts).
             let Some(f) = fast.as_deref_mut().filter(|_| certified && !fell_back) else { continue };
-            if flags.object_touch || flags.object_arm || tally.collision {
+            if flags.object_arm {
                 continue;
             }
             let travel = (setup.finger_open - sim.finger_opening()).abs().max(FINGER_REBOUND);
             sim.object_boxes(&mut f.boxes);
-            if f.sweep.near_object(t, travel, now.point_speed * dt, &f.boxes) {
+            if f.sweep.near_object(t, travel, now.point_speed * dt + HANDOFF_CLEARANCE, &f.boxes) {
                 continue;
             }
             break;
@@ -249,8 +260,8 @@ pub fn run_throw(sim: &mut Simulator, mut fast: Option<&mut FastPath>, kernel: &
                 None => osim.park_obstacle(slot),
             }
         }
-        let (qpos, qvel) = sim.object_state();
-        osim.start(&qpos, &qvel, sim.time());
+        let (qpos, qvel, warm) = sim.object_state();
+        osim.start(&qpos, &qvel, &warm, sim.time());
         loop {
             osim.step();
             tally.steps += 1;
