@@ -70,16 +70,9 @@ impl ObjectSim {
         self.scene.reset();
     }
 
-    pub fn set_basket(&mut self, pos: [f64; 3]) {
-        self.scene.set_basket(pos);
-    }
-
-    pub fn set_obstacle(&mut self, slot: usize, centre: [f64; 3], half: [f64; 3]) {
-        self.scene.set_obstacle(slot, centre, half);
-    }
-
-    pub fn park_obstacle(&mut self, slot: usize) {
-        self.scene.park_obstacle(slot);
+    /// The basket and the obstacles (centre, half-size) of a scene (`SceneModel::place`).
+    pub fn place(&mut self, basket: [f64; 3], obstacles: impl Iterator<Item = ([f64; 3], [f64; 3])>) {
+        self.scene.place(basket, obstacles);
     }
 
     /// Takes the object's state (free joint position and velocity, and the solver's warm start

@@ -121,6 +121,20 @@ impl SceneModel {
         self.data.mocap_pos_mut()[self.world.obstacle_mocap[slot]] = [PARKED_X, slot as f64, PARKED_Z];
     }
 
+    /// The basket at `basket` and the given obstacles (centre, half-size) in the first slots,
+    /// the other slots parked.
+    pub fn place(&mut self, basket: [f64; 3], obstacles: impl Iterator<Item = ([f64; 3], [f64; 3])>) {
+        self.set_basket(basket);
+        let mut used = 0;
+        for (slot, (centre, half)) in obstacles.take(OBSTACLE_SLOTS).enumerate() {
+            self.set_obstacle(slot, centre, half);
+            used = slot + 1;
+        }
+        for slot in used..OBSTACLE_SLOTS {
+            self.park_obstacle(slot);
+        }
+    }
+
     pub fn park_all_obstacles(&mut self) {
         for slot in 0..OBSTACLE_SLOTS {
             self.park_obstacle(slot);

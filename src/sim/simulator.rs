@@ -188,6 +188,11 @@ impl Simulator {
         self.scene.park_all_obstacles();
     }
 
+    /// The basket and the obstacles (centre, half-size) of a scene (`SceneModel::place`).
+    pub fn place(&mut self, basket: [f64; 3], obstacles: impl Iterator<Item = ([f64; 3], [f64; 3])>) {
+        self.scene.place(basket, obstacles);
+    }
+
     pub fn step(&mut self) {
         self.scene.step();
     }

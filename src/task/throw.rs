@@ -12,7 +12,7 @@ use super::outcome::{Release, ThrowOutcome, TracePoint};
 use super::reward;
 use super::scene::Scene;
 use crate::config::SimConfig;
-use crate::sim::{ContactFlags, GraspOffset, OBSTACLE_SLOTS, Obb, ObjectSim, ObjectVariant, Simulator};
+use crate::sim::{ContactFlags, GraspOffset, Obb, ObjectSim, ObjectVariant, Simulator};
 
 /// Trace sampling interval (s).
 const TRACE_DT: f64 = 0.01;
@@ -141,13 +141,7 @@ struct Handoff {
 pub fn run_throw(sim: &mut Simulator, mut fast: Option<&mut FastPath>, kernel: &Kernel, p: &KernelParams, setup: &ThrowSetup<'_>, cfg: &SimConfig, want_trace: bool) -> ThrowOutcome {
     let scene = setup.scene;
     sim.reset();
-    sim.set_basket(scene.basket);
-    for slot in 0..OBSTACLE_SLOTS {
-        match scene.obstacles.get(slot) {
-            Some(o) => sim.set_obstacle(slot, o.centre, o.half_size),
-            None => sim.park_obstacle(slot),
-        }
-    }
+    sim.place(scene.basket, scene.obstacles.iter().map(|o| (o.centre, o.half_size)));
     // The repositioning to j_i is not part of the throw: the arm starts at rest there.
     let mut q_cmd = kernel.start_pose(p);
     sim.set_arm_at_rest(&q_cmd, setup.finger_closed);
@@ -253,13 +247,7 @@ pub fn run_throw(sim: &mut Simulator, mut fast: Option<&mut FastPath>, kernel: &
         let osim = &mut f.object_sim;
         // The object alone, from the full model's state.
         osim.reset();
-        osim.set_basket(scene.basket);
-        for slot in 0..OBSTACLE_SLOTS {
-            match scene.obstacles.get(slot) {
-                Some(o) => osim.set_obstacle(slot, o.centre, o.half_size),
-                None => osim.park_obstacle(slot),
-            }
-        }
+        osim.place(scene.basket, scene.obstacles.iter().map(|o| (o.centre, o.half_size)));
         let (qpos, qvel, warm) = sim.object_state();
         osim.start(&qpos, &qvel, &warm, sim.time());
         loop {
