@@ -24,7 +24,8 @@ pub struct ThrowOutcome {
     pub success: bool,
     /// The object or the arm touched an obstacle at some time.
     pub collision: bool,
-    /// False if MuJoCo raised a warning: such a throw is never scored.
+    /// False if MuJoCo raised a warning (or, on the fast path, a saved state could not be put
+    /// back): such a throw is never scored.
     pub valid: bool,
     /// The object's centre is inside the basket's inner box when the episode ends (at rest, or
     /// still rolling there when the time cap arrives). Once a collision is known the episode

@@ -166,8 +166,10 @@ pub fn run_throw(sim: &mut Simulator, mut fast: Option<&mut FastPath>, kernel: &
         trace: want_trace.then(Vec::new),
         next_trace: 0.0,
     };
-    // The fast path: whether the sweep was certified at the release.
+    // The fast path: whether the follow-through is certified clear (at the release or a retry),
+    // and whether the saved state could not be put back (then the throw is not scored).
     let mut certified = false;
+    let mut lost_state = false;
     let mut handoff_t = None;
     let mut fell_back = false;
     let mut full_steps = 0usize;
@@ -264,7 +266,7 @@ pub fn run_throw(sim: &mut Simulator, mut fast: Option<&mut FastPath>, kernel: &
             if f.sweep.near_object(now.t, handoff.finger_travel, now.point_speed * dt, &f.boxes) {
                 // Back to the full model, from where the throw left it.
                 if sim.restore_state(&f.state).is_err() {
-                    end = "mujoco_warning";
+                    (end, lost_state) = ("lost_state", true);
                     break 'full;
                 }
                 tally = handoff.tally;
@@ -283,7 +285,7 @@ pub fn run_throw(sim: &mut Simulator, mut fast: Option<&mut FastPath>, kernel: &
         (Some(_), Some(f)) => (f.object_sim.object_pos(), f.object_sim.time(), f.object_sim.warning_count()),
         _ => (sim.object_pos(), sim.time(), sim.warning_count()),
     };
-    let valid = warnings == 0;
+    let valid = warnings == 0 && !lost_state;
     // Inside the basket's inner box when the episode ends, at rest or rolling at the cap alike.
     let landed = valid && scene.inside_basket(final_pos);
     let d_g = scene.basket_distance(final_pos);
