@@ -4,6 +4,8 @@
                the same seeded scenes and actions: how many outcomes agree
   overhead     throws/s of safethrow.vector.ThrowVectorEnv from Python against `safethrow bench env`
                on exactly the same (scene, action) pairs and thread count: the binding's overhead
+  vector       throws/s of safethrow.vector.ThrowVectorEnv with the fast path (the default) and
+               with the full simulation (configs/full_simulation.json), the same actions, alternating
   sb3          SB3 SAC (the paper's hyperparameters, 1 update per step) for a fixed number of steps on
                safethrow.sb3.ThrowVecEnv against the same on the pure-Python loop: wall time each
 
@@ -125,6 +127,26 @@ def overhead(throws, num_envs, threads, obstacles, out):
     )
 
 
+def vector(throws, num_envs, threads, obstacles, rounds, out):
+    full_cfg = REPO / "configs" / "full_simulation.json"
+    envs = {"fast_path": ThrowVectorEnv(num_envs, obstacles=obstacles, threads=threads), "full": ThrowVectorEnv(num_envs, obstacles=obstacles, threads=threads, config=full_cfg)}
+    steps = throws // num_envs
+    actions = np.random.default_rng(7).uniform(-1, 1, (steps, num_envs, 4)).astype(np.float32)
+    rates = {k: [] for k in envs}
+    for venv in envs.values():
+        venv.reset(seed=123)
+        venv.step(actions[0])  # warm: every model loaded before the clock starts
+    for _ in range(rounds):
+        for name, venv in envs.items():
+            venv.reset(seed=123)
+            t0 = time.perf_counter()
+            for k in range(steps):
+                venv.step(actions[k])
+            rates[name].append(steps * num_envs / (time.perf_counter() - t0))
+    best = {k: max(v) for k, v in rates.items()}
+    emit({"bench": "vector", "num_envs": num_envs, "threads": threads, "obstacles": obstacles, "throws": steps * num_envs, "rounds": rounds, "throws_per_s": rates, "fast_over_full_best": best["fast_path"] / best["full"]}, out)
+
+
 def rust_bench(workload, threads, obstacles):
     cmd = [str(CLI), "bench", "env", "--workers", str(threads), "--obstacles", str(obstacles), "--workload", workload, "--json"]
     return json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout)["throws_per_s"]
@@ -157,7 +179,7 @@ def sb3(steps, obstacles, threads, out):
 
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("what", nargs="+", choices=["equivalence", "overhead", "sb3"])
+    p.add_argument("what", nargs="+", choices=["equivalence", "overhead", "vector", "sb3"])
     p.add_argument("--obstacles", type=int, default=3)
     p.add_argument("--throws", type=int, default=2000, help="overhead: throws per measurement")
     p.add_argument("--num-envs", type=int, default=16)
@@ -171,6 +193,9 @@ def main():
     if "overhead" in a.what:
         for threads in sorted({1, a.threads}):
             overhead(a.throws, a.num_envs, threads, a.obstacles, a.out)
+    if "vector" in a.what:
+        for threads in sorted({1, a.threads}):
+            vector(a.throws, a.num_envs, threads, a.obstacles, 3, a.out)
     if "sb3" in a.what:
         sb3(a.sb3_steps, a.obstacles, 1, a.out)
 
