@@ -67,3 +67,30 @@ fn an_arm_that_can_reach_an_obstacle_keeps_the_throw_in_the_full_model() {
     }
     assert!(arm_hits >= 2, "only {arm_hits} of 5 arms hit the box: it is not in their way");
 }
+
+/// A throw that comes back to the full model (the commanded arm neared the object in flight)
+/// goes on from the state it left, as if it never had: its outcome is the full simulation's, bit
+/// for bit. About 1 in 200 random throws at 5 obstacles comes back; the test searches for some.
+#[test]
+fn a_throw_that_comes_back_ends_as_the_full_simulation_ends_it() {
+    let (mut full, mut fast) = envs();
+    let mut rng = common::rng(13);
+    let mut back = 0;
+    for i in 0..3000u64 {
+        let a = common::random_action(&mut rng);
+        fast.reset(20_000 + i, ObjectKind::Milk, 5).unwrap();
+        let y = fast.step(&a, false).unwrap();
+        if !y.fell_back {
+            continue;
+        }
+        full.reset(20_000 + i, ObjectKind::Milk, 5).unwrap();
+        let x = full.step(&a, false).unwrap();
+        assert_eq!(x.final_pos.map(f64::to_bits), y.final_pos.map(f64::to_bits), "scene {}: final position", 20_000 + i);
+        assert_eq!((x.success, x.collision, x.landed, x.end, x.steps, x.impact), (y.success, y.collision, y.landed, y.end, y.steps, y.impact), "scene {}", 20_000 + i);
+        back += 1;
+        if back == 3 {
+            break;
+        }
+    }
+    assert!(back >= 1, "no throw came back in 3000: the test checks nothing");
+}

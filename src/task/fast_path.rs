@@ -121,6 +121,9 @@ impl ArmSweep {
     /// may still be `finger_travel` from fully open (m).
     pub fn near_object(&self, t: f64, finger_travel: f64, lag: f64, object: &[Obb]) -> bool {
         let samples = self.spheres.len() / self.geoms.max(1);
+        if samples == 0 {
+            return false; // an arm without collision geoms reaches nothing
+        }
         let k = (((t - self.t0) / self.sample_dt).floor().max(0.0) as usize).min(samples - 1);
         let next = (k + 1).min(samples - 1);
         [k, next].iter().any(|&i| {
