@@ -1,6 +1,8 @@
 //! The simulator: MuJoCo through mujoco-rs. It loads the MJCF scene, resolves every name it needs
 //! to ids once, and offers the operations a throw needs (pose the arm, grasp and release, place
-//! basket and obstacles, step, read contacts). It knows nothing of kernels, rewards or learners.
+//! basket and obstacles, step, read contacts), and a second model of the object and the static
+//! scene alone that a throw may go on in once the arm no longer matters (`ObjectSim`). It knows
+//! nothing of kernels, rewards or learners.
 mod geometry;
 mod ids;
 pub mod log;
