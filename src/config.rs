@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 pub use crate::learning::hyperparams::LearnerConfig;
 pub use crate::pipeline::settings::TrainConfig;
 pub use crate::task::demo_format::DemoFormat;
+pub use crate::task::execution::ExecutionConfig;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -30,6 +31,11 @@ pub struct Config {
     /// while off.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub object_randomization: Option<ObjectRandomization>,
+    /// Execution errors of the throw, zero-mean per episode, in training and evaluation
+    /// (`task::execution`; `configs/lab_workspace.json`). Off by default, and left out of a
+    /// written config while off, so the runs and cells made before it keep their hashes.
+    #[serde(skip_serializing_if = "ExecutionConfig::is_off")]
+    pub execution: ExecutionConfig,
 }
 
 /// Ranges the training object is drawn from, uniformly and independently per episode.
@@ -117,6 +123,16 @@ pub struct ActionBoxConfig {
     pub release_fraction_halfwidth: f64,
     /// θ = demo θ ± this (s).
     pub duration_halfwidth: f64,
+    /// The second component sets the pan's sweep instead of where it ends: j_f = j_i + demo
+    /// (j_f − j_i) ± `pan_end_halfwidth`. A wide pan range then aims the throw without asking
+    /// for sweeps the UR5e cannot make; the box is a parallelogram in (j_i, j_f). Off (the
+    /// paper's box) by default and left out of a written config while off.
+    #[serde(skip_serializing_if = "is_false")]
+    pub pan_end_relative: bool,
+}
+
+fn is_false(v: &bool) -> bool {
+    !*v
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -139,6 +155,12 @@ pub struct SceneConfig {
     /// The basket's width relative to the model's 0.45 m inside (the paper's real-robot test
     /// also used one 1.5x wider); its height and walls stay. Applied when the MJCF is loaded.
     pub basket_scale: f64,
+    /// In one-obstacle scenes, this share puts the obstacle on the line from the throwing arm's
+    /// base to the basket, two thirds of the way, within ±0.05 m (as the predecessor paper,
+    /// arXiv 2210.00609, did); where it would overlap the basket it is placed at random.
+    /// Zero by default and left out of a written config while zero.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub on_line_share: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -193,6 +215,7 @@ impl Default for Config {
             train: TrainConfig::default(),
             perturb: PerturbConfig::default(),
             object_randomization: None,
+            execution: ExecutionConfig::default(),
         }
     }
 }
@@ -213,7 +236,7 @@ impl Default for SimConfig {
 
 impl Default for ActionBoxConfig {
     fn default() -> Self {
-        Self { pan_start_halfwidth: 0.35, pan_end_halfwidth: 0.35, release_fraction_halfwidth: 0.1, duration_halfwidth: 0.15 }
+        Self { pan_start_halfwidth: 0.35, pan_end_halfwidth: 0.35, release_fraction_halfwidth: 0.1, duration_halfwidth: 0.15, pan_end_relative: false }
     }
 }
 
@@ -229,6 +252,7 @@ impl Default for SceneConfig {
             obstacle_gap: 0.02,
             basket_gap: 0.02,
             basket_scale: 1.0,
+            on_line_share: 0.0,
         }
     }
 }
@@ -321,6 +345,10 @@ impl Config {
         if s.obstacle_half_size.iter().any(|&h| h <= 0.0) {
             bail!("scene.obstacle_half_size must be positive, got {:?}", s.obstacle_half_size);
         }
+        if !(0.0..=1.0).contains(&s.on_line_share) {
+            bail!("scene.on_line_share must be a share in [0, 1], got {}", s.on_line_share);
+        }
+        self.execution.validate()?;
         if let Some([lo, hi]) = s.random_obstacle_sizes
             && (0..3).any(|i| !(lo[i] > 0.0 && lo[i] <= hi[i])) {
                 bail!("scene.random_obstacle_sizes must be [min, max] half-sizes with 0 < min <= max, got {lo:?}, {hi:?}");

@@ -7,7 +7,16 @@ use safethrow::task::objects::ObjectKind;
 
 #[test]
 fn ten_thousand_random_actions_stay_clear_of_the_robot_and_table() {
-    let mut env = common::env();
+    stays_clear(common::env());
+}
+
+/// The lab-workspace preset's wider box (pan ±1 rad, its sweep set relative to it) too.
+#[test]
+fn the_lab_workspace_box_stays_clear_of_the_robot_and_table() {
+    stays_clear(common::env_from("configs/lab_workspace.json"));
+}
+
+fn stays_clear(mut env: safethrow::task::env::ThrowEnv) {
     let kernel = env.kernel().clone();
     let action_box = env.action_box().clone();
     let mut rng = common::rng(11);

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 /// Lowest first.
 const ROOMS: [&str; 8] = ["config", "sim", "learning", "task", "pipeline", "experiments", "report", "cli"];
 /// What the configuration composes: each room's own section of it.
-const CONFIG_SECTIONS: [&str; 4] = ["learning::hyperparams", "learning::precision", "task::demo_format", "pipeline::settings"];
+const CONFIG_SECTIONS: [&str; 5] = ["learning::hyperparams", "learning::precision", "task::demo_format", "task::execution", "pipeline::settings"];
 
 fn src() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("src")

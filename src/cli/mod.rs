@@ -11,6 +11,7 @@ mod render;
 mod report;
 mod scenes;
 mod sweep;
+mod task_check;
 mod train;
 
 use crate::config::Config;
@@ -36,6 +37,9 @@ enum Command {
     Episode(episode::Args),
     /// Search each scene for a safe successful throw and report the solvable fraction.
     Oracle(oracle::Args),
+    /// How hard a task preset is before training: a random action, the kernel, the oracle and
+    /// the noise ceiling (the oracle's throw under the execution errors) per obstacle count.
+    TaskCheck(task_check::Args),
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -126,6 +130,7 @@ pub fn run() -> Result<()> {
         Command::Baseline(a) => baseline::run(cfg, a),
         Command::Episode(a) => episode::run(cfg, a),
         Command::Oracle(a) => oracle::run(cfg, a),
+        Command::TaskCheck(a) => task_check::run(cfg, a),
         Command::Bench { what } => bench::run(cfg, what),
         Command::Render { what } => render::run(cfg, what),
         Command::Demo { what } => demo::run(cfg, what),

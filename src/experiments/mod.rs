@@ -16,6 +16,7 @@ pub mod scene_capacity;
 pub mod slurm;
 pub mod sweep;
 pub mod table1;
+pub mod task_check;
 pub mod bench_floor;
 pub mod bench_learner;
 pub mod bench_precision;

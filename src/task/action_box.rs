@@ -33,8 +33,13 @@ impl ActionBox {
         }
         // Position limits: the pan spans [j_i, j_f]; the other joints follow the demonstration.
         let ranges = kernel.joint_ranges();
-        let pan_lo = (demo.pan_start - cfg.pan_start_halfwidth).min(demo.pan_end - cfg.pan_end_halfwidth);
-        let pan_hi = (demo.pan_start + cfg.pan_start_halfwidth).max(demo.pan_end + cfg.pan_end_halfwidth);
+        let demo_sweep = demo.pan_end - demo.pan_start;
+        let (pan_lo, pan_hi) = if cfg.pan_end_relative {
+            let (s_lo, s_hi) = (demo_sweep - cfg.pan_end_halfwidth, demo_sweep + cfg.pan_end_halfwidth);
+            (demo.pan_start - cfg.pan_start_halfwidth + s_lo.min(0.0), demo.pan_start + cfg.pan_start_halfwidth + s_hi.max(0.0))
+        } else {
+            ((demo.pan_start - cfg.pan_start_halfwidth).min(demo.pan_end - cfg.pan_end_halfwidth), (demo.pan_start + cfg.pan_start_halfwidth).max(demo.pan_end + cfg.pan_end_halfwidth))
+        };
         for k in 0..6 {
             let (lo, hi) = if k == 0 { (pan_lo, pan_hi) } else { (ranges[k][0], ranges[k][1]) };
             if lo < -JOINT_LIMITS[k] || hi > JOINT_LIMITS[k] {
@@ -42,9 +47,14 @@ impl ActionBox {
             }
         }
         // Velocity limit at the box's fastest corner: shortest θ, widest pan sweep.
+        let widest_sweep = if cfg.pan_end_relative {
+            demo_sweep.abs() + cfg.pan_end_halfwidth
+        } else {
+            demo_sweep.abs() + cfg.pan_start_halfwidth + cfg.pan_end_halfwidth
+        };
         let widest = KernelParams {
-            pan_start: demo.pan_start - cfg.pan_start_halfwidth * (demo.pan_end - demo.pan_start).signum(),
-            pan_end: demo.pan_end + cfg.pan_end_halfwidth * (demo.pan_end - demo.pan_start).signum(),
+            pan_start: demo.pan_start,
+            pan_end: demo.pan_start + widest_sweep * demo_sweep.signum(),
             release_time: demo_fraction * theta_min,
             duration: theta_min,
         };
@@ -80,9 +90,15 @@ impl ActionBox {
         let c = &self.cfg;
         let duration = self.demo.duration + a[3] * c.duration_halfwidth;
         let fraction = self.demo_fraction + a[2] * c.release_fraction_halfwidth;
+        let pan_start = self.demo.pan_start + a[0] * c.pan_start_halfwidth;
+        let pan_end = if c.pan_end_relative {
+            pan_start + (self.demo.pan_end - self.demo.pan_start) + a[1] * c.pan_end_halfwidth
+        } else {
+            self.demo.pan_end + a[1] * c.pan_end_halfwidth
+        };
         Ok(KernelParams {
-            pan_start: self.demo.pan_start + a[0] * c.pan_start_halfwidth,
-            pan_end: self.demo.pan_end + a[1] * c.pan_end_halfwidth,
+            pan_start,
+            pan_end,
             release_time: fraction * duration,
             duration,
         })
@@ -111,10 +127,38 @@ mod tests {
         }
     }
 
+    /// The lab-workspace preset's box: a wide pan, its sweep set relative to it.
+    fn relative() -> ActionBoxConfig {
+        ActionBoxConfig { pan_start_halfwidth: 0.6, pan_end_halfwidth: 0.3, pan_end_relative: true, release_fraction_halfwidth: 0.3, duration_halfwidth: 0.25 }
+    }
+
     #[test]
     fn every_action_respects_the_ur5e_limits() {
+        respects_the_limits(&ActionBoxConfig::default());
+    }
+
+    #[test]
+    fn every_action_of_a_relative_box_respects_the_ur5e_limits() {
+        respects_the_limits(&relative());
+        // The same half-widths as a rectangle in (j_i, j_f) ask for a sweep the arm cannot make.
+        let err = ActionBox::new(&kernel(), &ActionBoxConfig { pan_end_relative: false, ..relative() }).unwrap_err().to_string();
+        assert!(err.contains("rad/s"), "{err}");
+    }
+
+    #[test]
+    fn a_relative_box_sets_the_sweep() {
         let k = kernel();
-        let b = ActionBox::new(&k, &ActionBoxConfig::default()).unwrap();
+        let b = ActionBox::new(&k, &relative()).unwrap();
+        let sweep = k.demo.pan_end - k.demo.pan_start;
+        let p = b.params(&[1.0, 0.0, 0.0, 0.0]).unwrap();
+        assert!((p.pan_start - (k.demo.pan_start + 0.6)).abs() < 1e-12 && (p.pan_end - p.pan_start - sweep).abs() < 1e-12, "{p:?}");
+        let p = b.params(&[-1.0, -1.0, 0.0, 0.0]).unwrap();
+        assert!((p.pan_end - p.pan_start - (sweep - 0.3)).abs() < 1e-12, "{p:?}");
+    }
+
+    fn respects_the_limits(cfg: &ActionBoxConfig) {
+        let k = kernel();
+        let b = ActionBox::new(&k, cfg).unwrap();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
         for _ in 0..10_000 {
             let a: [f64; 4] = std::array::from_fn(|_| rng.gen_range(-1.0..=1.0));
@@ -139,6 +183,9 @@ mod tests {
     #[test]
     fn too_wide_a_box_is_refused() {
         let cfg = ActionBoxConfig { pan_start_halfwidth: 1.5, pan_end_halfwidth: 1.5, ..Default::default() };
+        let err = ActionBox::new(&kernel(), &cfg).unwrap_err().to_string();
+        assert!(err.contains("rad/s"), "{err}");
+        let cfg = ActionBoxConfig { pan_end_halfwidth: 1.5, ..relative() };
         let err = ActionBox::new(&kernel(), &cfg).unwrap_err().to_string();
         assert!(err.contains("rad/s"), "{err}");
     }

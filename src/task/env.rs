@@ -6,6 +6,7 @@ use super::kernel::Kernel;
 use super::objects::ObjectKind;
 use super::observation;
 use super::outcome::ThrowOutcome;
+use super::execution;
 use super::perturb;
 use super::scene::{self, Scene};
 use crate::config::{Config, ObjectRandomization};
@@ -40,6 +41,19 @@ fn draw_object(r: &ObjectRandomization, seed: u64) -> ObjectVariant {
     let (mass_scale, size_scale, friction_scale) = (within(r.mass), within(r.size), within(r.friction));
     let com_shift = std::array::from_fn(|_| within([-r.com_shift, r.com_shift]));
     ObjectVariant { mass_scale, size_scale, com_shift, friction_scale }
+}
+
+/// Adds one episode's execution errors (`task::execution`) to what the scene's other draws set;
+/// with every level zero the episode stays bit for bit as it was.
+fn apply_execution(cfg: &execution::ExecutionConfig, seed: u64, episode: &mut Episode) {
+    if cfg.is_off() {
+        return;
+    }
+    let e = execution::draw(cfg, seed);
+    episode.release_delay += e.release_offset;
+    episode.grasp = execution::combine_grasp(episode.grasp, e.grasp);
+    episode.variant.mass_scale *= e.mass_scale;
+    episode.variant.friction_scale *= e.friction_scale;
 }
 
 #[derive(Debug, Clone)]
@@ -144,16 +158,28 @@ impl ThrowEnv {
         };
         episode.object = object;
         episode.object_start = held;
+        apply_execution(&self.cfg.execution, seed, &mut episode);
         self.episode = Some(episode);
         Ok(())
     }
 
     /// Starts an episode on a given scene (the oracle re-throws one scene many times), observed
     /// as it is and released without latency: perturbations apply to the scenes `reset` draws.
+    /// The throw is executed exactly as commanded (the oracle's search is noise-free).
     pub fn reset_to_scene(&mut self, object: ObjectKind, scene: Scene) -> Result<()> {
+        self.reset_to_scene_executed(object, scene, None)
+    }
+
+    /// The same, with the config's execution errors drawn from `execution_seed` when given (the
+    /// noise ceiling re-throws one scene under many draws).
+    pub fn reset_to_scene_executed(&mut self, object: ObjectKind, scene: Scene, execution_seed: Option<u64>) -> Result<()> {
         anyhow::ensure!(scene.obstacles.len() <= OBSTACLE_SLOTS, "{} obstacles but only {OBSTACLE_SLOTS} slots", scene.obstacles.len());
         let held = self.held_object_position(object)?;
-        self.episode = Some(Episode { object, observed: scene.clone(), scene, release_delay: 0.0, grasp: GraspOffset::NONE, variant: ObjectVariant::NOMINAL, object_start: held });
+        let mut episode = Episode { object, observed: scene.clone(), scene, release_delay: 0.0, grasp: GraspOffset::NONE, variant: ObjectVariant::NOMINAL, object_start: held };
+        if let Some(seed) = execution_seed {
+            apply_execution(&self.cfg.execution, seed, &mut episode);
+        }
+        self.episode = Some(episode);
         Ok(())
     }
 

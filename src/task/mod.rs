@@ -4,6 +4,7 @@ pub mod action_box;
 pub mod demo;
 pub mod demo_format;
 pub mod env;
+pub mod execution;
 pub mod failure;
 pub mod fast_path;
 pub mod impact;

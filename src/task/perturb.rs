@@ -6,18 +6,13 @@
 //! as reproducible as a plain one.
 use super::scene::Scene;
 use crate::config::PerturbConfig;
+use crate::learning::noise::standard_normal;
 use crate::sim::GraspOffset;
 use rand::{Rng, SeedableRng};
 
 /// Keeps the perturbation's stream apart from the scene's own draws.
 const SALT: u64 = 0x0070_6572_7475_7262;
 
-/// Standard normal draw (Box–Muller); u1 in (0, 1] keeps the log finite.
-pub fn standard_normal(rng: &mut impl Rng) -> f64 {
-    let u1 = 1.0 - rng.r#gen::<f64>();
-    let u2 = rng.r#gen::<f64>();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-}
 
 /// What one episode's perturbation drew besides the observed scene.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -16,6 +16,12 @@ pub const BASKET_RIM_Z: f64 = 0.27;
 /// Footprints (x_min, x_max, y_min, y_max) of what stands on the floor already: the table, the
 /// torso, and the static right arm's reach (mjcf/scene.xml, mjcf/dual_ur5e.xml).
 const FIXTURES: [[f64; 4]; 3] = [[0.35, 0.75, -1.0, -0.5], [-0.12, 0.12, -0.15, 0.15], [-0.1, 0.6, -0.5, -0.05]];
+/// Where the throwing arm stands: the left arm's base (mjcf/dual_ur5e.xml, `left_base`).
+pub const THROWING_ARM_BASE: [f64; 2] = [0.0, 0.25];
+/// An obstacle "on the line" stands this far along it from the arm to the basket, within
+/// ±ON_LINE_SPREAD on each axis (the predecessor paper's single-obstacle scenes).
+const ON_LINE_FRACTION: f64 = 2.0 / 3.0;
+const ON_LINE_SPREAD: f64 = 0.05;
 /// Radius of a sphere that contains any held object around its centre (m).
 const HELD_OBJECT_RADIUS: f64 = 0.16;
 const TRIES_PER_OBSTACLE: usize = 1_000;
@@ -130,6 +136,8 @@ fn place_obstacles(cfg: &SceneConfig, n: usize, held_object: [f64; 3], rng: &mut
     let outer = scene.basket_outer_half();
     let basket_fp = footprint(scene.basket, [outer, outer, 0.0]);
     scene.obstacles.clear();
+    // The draw is made only when the share is set, so scenes without it stay as they were.
+    let mut on_line = n == 1 && cfg.on_line_share > 0.0 && rng.r#gen::<f64>() < cfg.on_line_share;
     for _ in 0..n {
         let mut placed = false;
         for _ in 0..TRIES_PER_OBSTACLE {
@@ -137,18 +145,27 @@ fn place_obstacles(cfg: &SceneConfig, n: usize, held_object: [f64; 3], rng: &mut
                 Some([lo, hi]) => std::array::from_fn(|i| rng.gen_range(lo[i]..=hi[i])),
                 None => cfg.obstacle_half_size,
             };
-            let x = rng.gen_range(cfg.region_x[0] + half[0]..=cfg.region_x[1] - half[0]);
-            let y = rng.gen_range(cfg.region_y[0] + half[1]..=cfg.region_y[1] - half[1]);
+            let (x, y) = if on_line {
+                let along = |k: usize| THROWING_ARM_BASE[k] + ON_LINE_FRACTION * (scene.basket[k] - THROWING_ARM_BASE[k]);
+                (along(0) + rng.gen_range(-ON_LINE_SPREAD..=ON_LINE_SPREAD), along(1) + rng.gen_range(-ON_LINE_SPREAD..=ON_LINE_SPREAD))
+            } else {
+                (rng.gen_range(cfg.region_x[0] + half[0]..=cfg.region_x[1] - half[0]), rng.gen_range(cfg.region_y[0] + half[1]..=cfg.region_y[1] - half[1]))
+            };
+            // One try on the line: where it does not fit (a near basket), the obstacle is placed
+            // at random like any other.
+            let was_on_line = std::mem::replace(&mut on_line, false);
             let centre = [x, y, half[2]];
             let fp = footprint(centre, half);
             let clear_of_object = {
                 let d: f64 = (0..3).map(|i| ((held_object[i] - centre[i]).abs() - half[i]).max(0.0).powi(2)).sum();
                 d.sqrt() > HELD_OBJECT_RADIUS
             };
+            let inside_region = !was_on_line || (fp[0] >= cfg.region_x[0] && fp[1] <= cfg.region_x[1] && fp[2] >= cfg.region_y[0] && fp[3] <= cfg.region_y[1]);
             if overlap(fp, basket_fp, cfg.basket_gap)
                 || FIXTURES.iter().any(|f| overlap(fp, *f, cfg.obstacle_gap))
                 || scene.obstacles.iter().any(|o| overlap(fp, footprint(o.centre, o.half_size), cfg.obstacle_gap))
                 || !clear_of_object
+                || !inside_region
             {
                 continue;
             }
@@ -192,6 +209,32 @@ mod tests {
                 assert_eq!(o.centre[2], o.half_size[2], "obstacles stand on the floor");
             }
         }
+    }
+
+    #[test]
+    fn a_share_of_single_obstacles_stands_on_the_line_to_the_basket() {
+        let cfg = SceneConfig { basket_x: [1.0, 2.2], basket_y: [-0.95, 1.45], region_x: [0.8, 2.5], region_y: [-1.25, 1.75], on_line_share: 0.5, ..SceneConfig::default() };
+        let (mut on_line, n) = (0, 2000);
+        for seed in 0..n {
+            let scene = sample(&cfg, 1, HELD, &mut rand_chacha::ChaCha8Rng::seed_from_u64(seed)).unwrap();
+            let o = scene.obstacles[0].centre;
+            let target: [f64; 2] = std::array::from_fn(|k| THROWING_ARM_BASE[k] + ON_LINE_FRACTION * (scene.basket[k] - THROWING_ARM_BASE[k]));
+            if (0..2).all(|k| (o[k] - target[k]).abs() <= ON_LINE_SPREAD) {
+                on_line += 1;
+            }
+        }
+        // Half are asked for; those whose spot overlaps a near basket fall back to random
+        // placement, and a random one lands near the spot now and then.
+        let share = on_line as f64 / n as f64;
+        println!("one-obstacle scenes with the obstacle on the line: {share:.3}");
+        assert!((0.2..=0.5).contains(&share), "share on the line {share}");
+        let random = SceneConfig { on_line_share: 0.0, ..cfg };
+        let near = (0..n).filter(|&seed| {
+            let scene = sample(&random, 1, HELD, &mut rand_chacha::ChaCha8Rng::seed_from_u64(seed)).unwrap();
+            let target: [f64; 2] = std::array::from_fn(|k| THROWING_ARM_BASE[k] + ON_LINE_FRACTION * (scene.basket[k] - THROWING_ARM_BASE[k]));
+            (0..2).all(|k| (scene.obstacles[0].centre[k] - target[k]).abs() <= ON_LINE_SPREAD)
+        });
+        assert!(near.count() < n as usize / 50, "without the share, hardly any obstacle stands there");
     }
 
     #[test]

@@ -7,6 +7,12 @@ pub fn env() -> ThrowEnv {
     ThrowEnv::new(&Config::default()).expect("default config loads")
 }
 
+/// The environment of a shipped config file (path from the repository root).
+pub fn env_from(config: &str) -> ThrowEnv {
+    let cfg = Config::from_file(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(config).as_path()).expect("config loads");
+    ThrowEnv::new(&cfg).expect("config builds an environment")
+}
+
 pub fn env_with_timestep(dt: f64) -> ThrowEnv {
     let mut cfg = Config::default();
     cfg.sim.timestep = dt;
