@@ -48,6 +48,22 @@ pub enum What {
         #[arg(long)]
         out: PathBuf,
     },
+    /// The paper's claims (SAC against TD3 and DDPG, PFR against EPR, success against obstacle
+    /// count, finer grids) per entry, with the seed range and pooled 95 % intervals: claims.md.
+    Claims {
+        /// Table I's CSV from `safethrow sweep collect`.
+        #[arg(long)]
+        csv: PathBuf,
+        /// The grid ablation's collected CSV, for the grid claim.
+        #[arg(long)]
+        grid_csv: Option<PathBuf>,
+        /// A heading naming the task preset the cells were trained on.
+        #[arg(long, default_value = "the default task")]
+        title: String,
+        /// The markdown file to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// The saturation diagnosis (diagnosis.md, diagnosis.csv) from short runs laid out as
     /// RUNS/<variant>/<algo>-s<seed>/ and SB3's checks as SB3/<variant>/<algo>-s<seed>.jsonl.
     Saturation {
@@ -189,6 +205,21 @@ pub fn run(_cfg: Config, what: What) -> Result<()> {
             let md = crate::experiments::saturation::markdown(&points, &provenance);
             crate::pipeline::atomic_file::replace_atomically(&out.join("diagnosis.md"), |tmp| Ok(std::fs::write(tmp, &md)?))?;
             say!("{} points; diagnosis.md and diagnosis.csv in {}", points.len(), out.display())
+        }
+        What::Claims { csv, grid_csv, title, out } => {
+            use crate::experiments::claims;
+            let rows = table1::read_collected(&csv)?;
+            let grid = grid_csv.as_deref().map(table1::read_collected).transpose()?;
+            let found = claims::claims(&rows, grid.as_deref());
+            let mut md = claims::markdown(&found, &title);
+            let grid_flag = grid_csv.as_ref().map(|g| format!(" --grid-csv {}", g.display())).unwrap_or_default();
+            let _ = std::fmt::Write::write_fmt(&mut md, format_args!("Made by `safethrow report claims --csv {}{grid_flag} --title \"{title}\" --out {}` at commit {}.\n", csv.display(), out.display(), crate::experiments::sweep::source_commit()));
+            crate::pipeline::atomic_file::replace_atomically(&out, |tmp| Ok(std::fs::write(tmp, &md)?))?;
+            for c in &found {
+                let (seeds, _) = claims::tally(c);
+                say!("\"{}\" ({} vs {}): {} entries; beyond the seed range {} ahead in {}, {} in {}, unresolved {}", c.text, c.a, c.b, c.comparisons.len(), c.a, seeds[0], c.b, seeds[1], seeds[2])?;
+            }
+            say!("claims.md: {}", out.display())
         }
         What::Levels { csv, out, title } => {
             let series = crate::experiments::levels::read_levels(&csv)?;

@@ -3,6 +3,7 @@
 pub mod arcs;
 pub mod baseline;
 pub mod bench;
+pub mod claims;
 pub mod drop;
 pub mod failures;
 pub mod fast_path_check;

@@ -32,6 +32,11 @@ pub struct CollectedRow {
     /// The share of the cell's test throws at the action box's edge (empty before the column).
     #[serde(default)]
     pub at_edge: Option<f64>,
+    /// The PFR grid (empty for EPR) and the test episodes behind `success_rate`.
+    #[serde(default)]
+    pub grid: Option<usize>,
+    #[serde(default)]
+    pub episodes: Option<usize>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -263,7 +268,7 @@ mod tests {
     use super::*;
 
     fn row(algo: &str, repr: &str, object: &str, k: usize, s: f64) -> CollectedRow {
-        CollectedRow { algorithm: algo.into(), representation: repr.into(), object: object.into(), obstacles: k, steps: 30_000, success_rate: s, cell: Some(format!("{algo}-{repr}-{k}")), policy: Some("best".into()), at_edge: None }
+        CollectedRow { algorithm: algo.into(), representation: repr.into(), object: object.into(), obstacles: k, steps: 30_000, success_rate: s, cell: Some(format!("{algo}-{repr}-{k}")), policy: Some("best".into()), at_edge: None, grid: None, episodes: None }
     }
 
     #[test]
