@@ -51,6 +51,18 @@ fn obstacles_cut_the_shipped_arcs_in_flight() {
     assert_eq!(s.saturated_share, 0.0, "a servo saturated: {s:?}");
 }
 
+/// The lab-workspace preset's wider box, thrown in simulation, stays inside the UR5e's limits
+/// too: the commanded check at the box's corner is not enough on its own, since the servo
+/// overshoots a fast command (with θ down to demo − 0.25 s the simulated joints reached
+/// 3.61 rad/s and 13.5 % of throws saturated a servo; the preset keeps demo ± 0.15 s).
+#[test]
+fn the_lab_workspace_throws_stay_inside_the_ur5e_limits() {
+    let cfg = Config::from_file(&Config::locate(std::path::Path::new("configs/lab_workspace.json"))).unwrap();
+    let s = arc_study(&cfg, ObjectKind::Milk, 3, 200, 50_000, 2).unwrap();
+    assert!(s.peak_joint_speed_p50_p99_max[2] <= std::f64::consts::PI * 1.001, "{s:?}");
+    assert_eq!(s.saturated_share, 0.0, "a servo saturated: {s:?}");
+}
+
 /// The first demonstration, kept as a named alternative, shows the fault it was replaced for:
 /// released 2.1 m high, its object is above every obstacle until the end of its arc.
 #[test]

@@ -213,7 +213,8 @@ mod tests {
 
     #[test]
     fn a_share_of_single_obstacles_stands_on_the_line_to_the_basket() {
-        let cfg = SceneConfig { basket_x: [1.0, 2.2], basket_y: [-0.95, 1.45], region_x: [0.8, 2.5], region_y: [-1.25, 1.75], on_line_share: 0.5, ..SceneConfig::default() };
+        // configs/lab_workspace.json's regions.
+        let cfg = SceneConfig { basket_x: [1.0, 2.4], basket_y: [-0.55, 1.05], region_x: [1.0, 2.6], region_y: [-0.85, 1.35], on_line_share: 0.5, ..SceneConfig::default() };
         let (mut on_line, n) = (0, 2000);
         for seed in 0..n {
             let scene = sample(&cfg, 1, HELD, &mut rand_chacha::ChaCha8Rng::seed_from_u64(seed)).unwrap();
@@ -227,7 +228,7 @@ mod tests {
         // placement, and a random one lands near the spot now and then.
         let share = on_line as f64 / n as f64;
         println!("one-obstacle scenes with the obstacle on the line: {share:.3}");
-        assert!((0.2..=0.5).contains(&share), "share on the line {share}");
+        assert!((0.15..=0.5).contains(&share), "share on the line {share}");
         let random = SceneConfig { on_line_share: 0.0, ..cfg };
         let near = (0..n).filter(|&seed| {
             let scene = sample(&random, 1, HELD, &mut rand_chacha::ChaCha8Rng::seed_from_u64(seed)).unwrap();
