@@ -14,7 +14,7 @@ use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
 
 /// Keeps this stream apart from the scene's, the perturbation's and the object randomization's.
-const SALT: u64 = 0x6578_6563_7574_65;
+const SALT: u64 = 0x0065_7865_6375_7465;
 /// Every draw is a normal cut at this many standard deviations, so no level can produce a
 /// negative mass or a release outside the motion however far its tail reaches.
 const CUT: f64 = 3.0;
@@ -115,20 +115,21 @@ mod tests {
         let cfg = levels();
         let n = 20_000;
         let draws: Vec<Executed> = (0..n).map(|s| draw(&cfg, s)).collect();
-        let stats = |f: &dyn Fn(&Executed) -> f64| {
+        let stats = |f: fn(&Executed) -> f64| {
             let m = draws.iter().map(f).sum::<f64>() / n as f64;
             let sd = (draws.iter().map(|d| (f(d) - m).powi(2)).sum::<f64>() / n as f64).sqrt();
             (m, sd)
         };
-        let checks: [(&str, Box<dyn Fn(&Executed) -> f64>, f64); 5] = [
-            ("release", Box::new(|d| d.release_offset), cfg.release_jitter_sd),
-            ("shift x", Box::new(|d| d.grasp.shift[0]), cfg.grasp_shift_sd),
-            ("tilt", Box::new(|d| d.grasp.tilt), cfg.grasp_tilt_sd_deg.to_radians()),
-            ("mass", Box::new(|d| d.mass_scale - 1.0), cfg.mass_sd),
-            ("friction", Box::new(|d| d.friction_scale - 1.0), cfg.friction_sd),
+        type Component = fn(&Executed) -> f64;
+        let checks: [(&str, Component, f64); 5] = [
+            ("release", |d| d.release_offset, cfg.release_jitter_sd),
+            ("shift x", |d| d.grasp.shift[0], cfg.grasp_shift_sd),
+            ("tilt", |d| d.grasp.tilt, cfg.grasp_tilt_sd_deg.to_radians()),
+            ("mass", |d| d.mass_scale - 1.0, cfg.mass_sd),
+            ("friction", |d| d.friction_scale - 1.0, cfg.friction_sd),
         ];
         for (name, f, sd) in checks {
-            let (m, s) = stats(&*f);
+            let (m, s) = stats(f);
             // Standard error of the mean is sd/√n ≈ 0.007 sd; the cut at 3σ lowers sd by 1.5 %.
             assert!(m.abs() < 0.03 * sd, "{name}: mean {m} for sd {sd}");
             assert!((s / sd - 0.985).abs() < 0.03, "{name}: sd {s} for {sd}");
