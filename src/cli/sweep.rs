@@ -208,7 +208,9 @@ pub fn run(_cfg: Config, what: What) -> Result<()> {
                 let rate = c.rate.map_or(String::new(), |r| format!(" ({:.1} steps/s, {})", r.steps_per_s, r.source));
                 say!("  {:<34} {:>7} steps, {:>2} eval cells  {:<40} ~{:.0} min{rate}", c.cell.id, c.cell.steps, c.cell.evaluation.len(), status, c.estimated_s / 60.0)?;
             }
-            say!("remaining: ~{:.1} h (steps/s with one worker; assumed where nothing comparable ran: {:.0} EPR, {:.0} PFR; evaluation {:.0} throws/s)", p.remaining_s / 3600.0, p.rates.epr_steps_per_s, p.rates.pfr_steps_per_s, p.rates.eval_throws_per_s)
+            let stale = p.cells.iter().filter(|c| matches!(c.status, CellStatus::Stale { .. })).count();
+            let refused = if stale > 0 { format!("; {stale} stale cells not counted: move their folders away to train them again") } else { String::new() };
+            say!("remaining: ~{:.1} h (steps/s with one worker; assumed where nothing comparable ran: {:.0} EPR, {:.0} PFR; evaluation {:.0} throws/s){refused}", p.remaining_s / 3600.0, p.rates.epr_steps_per_s, p.rates.pfr_steps_per_s, p.rates.eval_throws_per_s)
         }
     }
 }

@@ -99,6 +99,7 @@ pub fn plan(spec: &SweepSpec, rates: Rates) -> Result<Plan> {
         let estimated_s = rate.map_or(0.0, |r| cell.steps.saturating_sub(done_steps) as f64 / r.steps_per_s) + eval_s;
         cells.push(PlannedCell { cell, folder, status, estimated_s, rate });
     }
-    let remaining_s = cells.iter().filter(|c| !matches!(c.status, CellStatus::Stale { .. })).map(|c| c.estimated_s).sum();
+    // An empty f64 sum is −0.0, which prints as "-0.0 h"; adding 0.0 makes it 0.0.
+    let remaining_s = cells.iter().filter(|c| !matches!(c.status, CellStatus::Stale { .. })).map(|c| c.estimated_s).sum::<f64>() + 0.0;
     Ok(Plan { name: spec.name.clone(), out, validation_seed: spec.validation_seed, test_seed: spec.test_seed, cells, rates, remaining_s })
 }
