@@ -31,11 +31,7 @@ pub fn run(cfg: Config, args: Args) -> Result<()> {
         bail!("--episodes must be at least 1");
     }
     let objects = parse_list(&args.objects)?;
-    let counts: Vec<usize> = args
-        .obstacles
-        .split(',')
-        .map(|s| s.trim().parse().with_context(|| format!("--obstacles: '{s}' is not a count")))
-        .collect::<Result<_>>()?;
+    let counts = super::parse_counts(&args.obstacles)?;
     let workers = args.workers.unwrap_or_else(default_workers);
     let start = std::time::Instant::now();
     let cells = survey(&cfg, &objects, &counts, args.episodes, args.seed, workers)?;

@@ -64,7 +64,7 @@ pub fn run(_cfg: Config, args: Args) -> Result<()> {
         bail!("validation scenes {v:?} and test scenes {t:?} overlap: the threshold would be chosen on the scenes it is tested on");
     }
     let objects = parse_list(&args.objects)?;
-    let counts: Vec<usize> = args.obstacles.split(',').map(|s| s.trim().parse::<usize>().with_context(|| format!("--obstacles: '{s}' is not a count"))).collect::<Result<_>>()?;
+    let counts = super::parse_counts(&args.obstacles)?;
     let plan = HandoverPlan {
         run: &args.run,
         cells: counts.iter().flat_map(|&k| objects.iter().map(move |&o| (o, k))).collect(),

@@ -15,7 +15,7 @@ mod task_check;
 mod train;
 
 use crate::config::Config;
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
@@ -156,6 +156,11 @@ macro_rules! say {
 pub(crate) use say;
 
 /// Prints a value as pretty JSON on stdout.
+/// An `--obstacles` list of counts ("0,1,3,5"); a value that is not a count is named.
+fn parse_counts(list: &str) -> Result<Vec<usize>> {
+    list.split(',').map(|s| s.trim().parse::<usize>().with_context(|| format!("--obstacles: '{s}' is not a count"))).collect()
+}
+
 fn print_json<T: serde::Serialize>(value: &T) -> Result<()> {
     say!("{}", serde_json::to_string_pretty(value)?)
 }

@@ -42,11 +42,7 @@ pub fn run(cfg: Config, args: Args) -> Result<()> {
         bail!("--scenes and --budget must be at least 1");
     }
     let object: ObjectKind = args.object.parse()?;
-    let counts: Vec<usize> = args
-        .obstacles
-        .split(',')
-        .map(|s| s.trim().parse().with_context(|| format!("--obstacles: '{s}' is not a count")))
-        .collect::<Result<_>>()?;
+    let counts = super::parse_counts(&args.obstacles)?;
     let settings = TaskCheckSettings { scenes: args.scenes, seed: args.seed, oracle: OracleSettings { budget: args.budget, ..OracleSettings::default() }, repeats: args.repeats };
     let workers = args.workers.unwrap_or_else(default_workers);
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
