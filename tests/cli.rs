@@ -176,6 +176,11 @@ fn sweep_plan_lists_table_one_and_refuses_bad_sweeps() {
     // PFR cells validate every 5000 steps (the best validated policy is picked among those).
     let pfr = cells.iter().find(|c| c["cell"]["id"] == "ddpg-pfr15-kmixed-milk-s1").unwrap();
     assert_eq!(pfr["cell"]["eval_every"], 5000);
+    // The committed Table I stays valid: a change to how cells are hashed (the thread defaults
+    // among them) or to what they train on would mark these folders stale.
+    for c in cells {
+        assert_eq!(c["status"]["status"], "done", "{} is no longer done: {}", c["cell"]["id"], c["status"]);
+    }
     let bad = tmp("bad_sweep.json");
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/sweeps/table1.json")).unwrap();
     std::fs::write(&bad, text.replace("\"objects\": [\"milk\"]", "\"objects\": []")).unwrap();

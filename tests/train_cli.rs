@@ -137,7 +137,7 @@ fn bad_training_input_gets_one_line_errors() {
     assert_fails_naming(&["train", "--steps", "0", "--out", o], "--steps 0");
     assert_fails_naming(&["train", "--obstacles", "mixed", "--out", o], "use --repr pfr");
     assert_fails_naming(&["train", "--obstacles", "twelve", "--out", o], "'twelve'");
-    assert_fails_naming(&["train", "--workers", "8", "--steps", "10", "--out", o], "exceed this machine");
+    assert_fails_naming(&["train", "--workers", "8", "--learner-threads", "1", "--steps", "10", "--out", o], "--oversubscribe");
     assert_fails_naming(&["train", "--resume", o], "holds no run");
     let cfg = out.with_extension("json");
     std::fs::write(&cfg, r#"{"learner": {"batchsize": 3}}"#).unwrap();

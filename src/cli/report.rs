@@ -64,6 +64,28 @@ pub enum What {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Table I of two task presets side by side (a markdown file), each with its task check's
+    /// random action, kernel, oracle and noise ceiling per count.
+    Presets {
+        /// The first preset's `sweep collect` CSV.
+        #[arg(long, default_value = "results/table1/collect.csv")]
+        left: PathBuf,
+        /// Its `safethrow task-check` task_check.json.
+        #[arg(long, default_value = "results/lab_workspace/task_check_default/task_check.json")]
+        left_check: PathBuf,
+        #[arg(long, default_value = "default task")]
+        left_name: String,
+        /// The second preset's `sweep collect` CSV.
+        #[arg(long, default_value = "results/table1_lab/collect.csv")]
+        right: PathBuf,
+        #[arg(long, default_value = "results/lab_workspace/task_check/task_check.json")]
+        right_check: PathBuf,
+        #[arg(long, default_value = "lab workspace")]
+        right_name: String,
+        /// The markdown file to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// The saturation diagnosis (diagnosis.md, diagnosis.csv) from short runs laid out as
     /// RUNS/<variant>/<algo>-s<seed>/ and SB3's checks as SB3/<variant>/<algo>-s<seed>.jsonl.
     Saturation {
@@ -220,6 +242,26 @@ pub fn run(_cfg: Config, what: What) -> Result<()> {
                 say!("\"{}\" ({} vs {}): {} entries; beyond the seed range {} ahead in {}, {} in {}, unresolved {}", c.text, c.a, c.b, c.comparisons.len(), c.a, seeds[0], c.b, seeds[1], seeds[2])?;
             }
             say!("claims.md: {}", out.display())
+        }
+        What::Presets { left, left_check, left_name, right, right_check, right_name, out } => {
+            use crate::experiments::presets::{Preset, markdown, read_task_check};
+            let load = |name: String, csv: &PathBuf, check: &PathBuf| -> Result<Preset> { Ok(Preset { name, rows: table1::read_collected(csv)?, check: read_task_check(check)? }) };
+            let (l, r) = (load(left_name, &left, &left_check)?, load(right_name, &right, &right_check)?);
+            let mut md = markdown(&l, &r);
+            let _ = std::fmt::Write::write_fmt(
+                &mut md,
+                format_args!(
+                    "\nMade by `safethrow report presets --left {} --left-check {} --right {} --right-check {} --out {}` at commit {}.\n",
+                    left.display(),
+                    left_check.display(),
+                    right.display(),
+                    right_check.display(),
+                    out.display(),
+                    crate::experiments::sweep::source_commit()
+                ),
+            );
+            crate::pipeline::atomic_file::replace_atomically(&out, |tmp| Ok(std::fs::write(tmp, &md)?))?;
+            say!("both presets side by side in {}", out.display())
         }
         What::Levels { csv, out, title } => {
             let series = crate::experiments::levels::read_levels(&csv)?;

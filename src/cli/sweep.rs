@@ -35,10 +35,10 @@ pub enum What {
         /// Threads for the evaluations (default: all cores).
         #[arg(long)]
         eval_workers: Option<usize>,
-        /// Simulation workers per cell (default: the sweep's config; not part of a cell's hash).
+        /// Simulation workers per cell (default: the sweep's config, else chosen per representation; not part of a cell's hash).
         #[arg(long)]
         workers: Option<usize>,
-        /// Learner threads per cell (default: the sweep's config; not part of a cell's hash).
+        /// Learner threads per cell (default: the sweep's config, else chosen per representation; not part of a cell's hash).
         #[arg(long)]
         learner_threads: Option<usize>,
         /// Allow workers + learner threads beyond the cores (a PFR worker needs a fraction of one).
@@ -165,8 +165,26 @@ pub fn run(_cfg: Config, what: What) -> Result<()> {
             }
             tc.validate()?;
             tc.check_thread_budget()?;
+            // One learner pool for the process: as large as the largest cell's plan asks.
+            let (mut pool, mut plans) = (1, std::collections::BTreeSet::new());
+            for cell in &selected {
+                let mut cfg = spec.cell_config(cell)?;
+                if let Some(p) = thread_plan {
+                    p.apply(&mut cfg);
+                }
+                let threads = cfg.train.threads();
+                pool = pool.max(threads.learner_threads);
+                let repr = match cfg.train.repr {
+                    crate::pipeline::settings::Repr::Epr => "EPR",
+                    crate::pipeline::settings::Repr::Pfr => "PFR",
+                };
+                plans.insert(format!("threads ({repr} cells): {threads}"));
+            }
+            for p in plans {
+                say!("{p}")?;
+            }
             // SAFETY: set before any other thread of this process exists.
-            unsafe { crate::learning::blas::set_learner_threads(if tc.sync { 1 } else { tc.learner_threads }) };
+            unsafe { crate::learning::blas::set_learner_threads(pool) };
             let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::Relaxed));
             let workers = eval_workers.unwrap_or_else(crate::pipeline::settings::default_workers).max(1);
             let total = selected.len();

@@ -29,8 +29,10 @@ pub struct Args {
     /// Total environment steps (with --resume: the new total).
     #[arg(long)]
     steps: Option<u64>,
+    /// Simulation workers (default: chosen for the representation on the cores this process may use).
     #[arg(long)]
     workers: Option<usize>,
+    /// Learner threads (default: chosen for the representation; PFR takes every core).
     #[arg(long)]
     learner_threads: Option<usize>,
     /// The large products' operands: f32, or bf16 with f32 accumulation (learner.precision).
@@ -45,7 +47,7 @@ pub struct Args {
     eval_every: Option<u64>,
     #[arg(long)]
     eval_episodes: Option<usize>,
-    /// Allow more threads than cores.
+    /// Allow a plan given by hand to use more threads than cores.
     #[arg(long)]
     oversubscribe: bool,
     /// Output folder of a new run.
@@ -138,9 +140,14 @@ pub fn run(cfg: Config, args: Args) -> Result<()> {
         }
         (None, None) => bail!("give --out DIR for a new run or --resume DIR to continue one"),
     };
-    let tc = cfg.train.clone();
+    cfg.train.check_thread_budget()?;
+    let threads = cfg.train.threads();
+    let mut cfg = cfg;
+    cfg.train = cfg.train.with_threads();
+    say!("threads: {threads}")?;
     // SAFETY: set before any other thread of this process exists.
-    unsafe { crate::learning::blas::set_learner_threads(if tc.sync { 1 } else { tc.learner_threads }) };
+    unsafe { crate::learning::blas::set_learner_threads(threads.learner_threads) };
+    let tc = cfg.train.clone();
     let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::Relaxed));
     let trainer = train_in(&cfg, &dir, resuming, &INTERRUPTED)?;
     if INTERRUPTED.load(Ordering::Relaxed) {

@@ -12,6 +12,7 @@ pub mod grid_ablation;
 pub mod handover;
 pub mod levels;
 pub mod oracle;
+pub mod presets;
 pub mod saturation;
 pub mod scene_capacity;
 pub mod slurm;

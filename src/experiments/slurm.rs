@@ -36,10 +36,10 @@ pub const ARRAY_SCRIPT: &str = "array.sbatch";
 pub const COLLECT_SCRIPT: &str = "collect.sbatch";
 pub const SUBMIT_SCRIPT: &str = "submit.sh";
 
-/// CPUs one cell's training uses: its workers plus its learner threads (one under --sync).
+/// CPUs one cell's training asks for (see `Threads::cpus`): what is left to be chosen is chosen
+/// for two here, and again inside the job on the CPUs SLURM binds to it.
 pub fn cpus_per_cell(spec: &SweepSpec, cell: &Cell) -> Result<usize> {
-    let tc = spec.cell_config(cell)?.train;
-    Ok(if tc.sync { 1 } else { tc.workers.max(1) + tc.learner_threads })
+    Ok(spec.cell_config(cell)?.train.threads_on(2).cpus())
 }
 
 fn check_time(t: &str) -> Result<()> {

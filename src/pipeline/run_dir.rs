@@ -83,6 +83,7 @@ pub fn train_in(cfg: &Config, dir: &Path, resume: bool, interrupt: &AtomicBool) 
         t
     } else {
         let mut resolved = cfg.clone();
+        resolved.train = cfg.train.with_threads();
         resolved.learner = cfg.learner.resolved(4, tc.repr == Repr::Pfr);
         write_run_config(dir, &resolved)?;
         Trainer::new(&resolved, input, 4, Some(dir))?
@@ -91,7 +92,7 @@ pub fn train_in(cfg: &Config, dir: &Path, resume: bool, interrupt: &AtomicBool) 
     if tc.sync {
         trainer.run_sync(&make, interrupt)?;
     } else {
-        trainer.run_workers(&make, tc.resolved_workers(), interrupt)?;
+        trainer.run_workers(&make, tc.threads().workers, interrupt)?;
     }
     Ok(trainer)
 }

@@ -198,7 +198,7 @@ impl SweepSpec {
         let mut cfg = self.cell_config(cell)?;
         // The machine's share (threads) is not a setting of the cell: `sweep run --workers
         // --learner-threads` may change it without making finished cells stale.
-        ThreadPlan::default().apply(&mut cfg);
+        ThreadPlan::HASHED.apply(&mut cfg);
         let files = task_files_digest(&cfg)?;
         let mut config = serde_json::to_value(&cfg)?;
         // The full simulation is what every cell hashed before `sim.fast_path` existed.
@@ -275,14 +275,11 @@ pub struct ThreadPlan {
     pub oversubscribe: bool,
 }
 
-impl Default for ThreadPlan {
-    fn default() -> Self {
-        let t = crate::pipeline::settings::TrainConfig::default();
-        Self { workers: t.workers, learner_threads: t.learner_threads, oversubscribe: t.oversubscribe }
-    }
-}
-
 impl ThreadPlan {
+    /// The plan every cell hash is taken under: the defaults when cells were first hashed (one
+    /// learner thread, workers on the rest), whatever plan the cell ran with.
+    pub const HASHED: ThreadPlan = ThreadPlan { workers: 0, learner_threads: 1, oversubscribe: false };
+
     pub fn apply(&self, cfg: &mut Config) {
         (cfg.train.workers, cfg.train.learner_threads, cfg.train.oversubscribe) = (self.workers, self.learner_threads, self.oversubscribe);
     }
