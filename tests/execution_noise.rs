@@ -51,3 +51,33 @@ fn the_errors_change_where_the_object_lands() {
     // A 5 ms release error at ~3 m/s with a grasp a few mm off moves a landing by centimetres.
     assert!(moved[6] > 0.005 && moved[11] < 0.5, "landing moved by {moved:?} m");
 }
+
+/// The search for a throw with margin never ends below the oracle's first success on its own
+/// draws (that success is its first candidate), and on scenes where that success is fragile it
+/// finds throws that succeed more often.
+#[test]
+fn the_throw_with_margin_succeeds_at_least_as_often_as_the_first_success() {
+    use safethrow::experiments::oracle::{OracleSettings, solve};
+    use safethrow::experiments::robust_throw::{RobustSettings, robust_action, search_score};
+    let mut env = common::env_from("configs/lab_workspace.json");
+    let settings = RobustSettings { population: 8, generations: 2, rethrows: 6, ..RobustSettings::default() };
+    let (mut scenes, mut better) = (0, 0);
+    for seed in 10_000..10_030u64 {
+        env.reset(seed, ObjectKind::Milk, 3).unwrap();
+        let scene = env.scene().unwrap().clone();
+        let found = solve(&mut env, ObjectKind::Milk, &scene, OracleSettings { budget: 300, ..OracleSettings::default() }, seed).unwrap();
+        if !found.solvable {
+            continue;
+        }
+        let start = search_score(&mut env, ObjectKind::Milk, &scene, &found.action, settings.rethrows, seed).unwrap();
+        if start.0 == settings.rethrows {
+            continue;
+        }
+        let a = robust_action(&mut env, ObjectKind::Milk, &scene, found.action, settings, seed).unwrap();
+        let end = search_score(&mut env, ObjectKind::Milk, &scene, &a, settings.rethrows, seed).unwrap();
+        assert!(end >= start, "seed {seed}: the throw with margin scores {end:?}, the first success {start:?}");
+        scenes += 1;
+        better += usize::from(end.0 > start.0);
+    }
+    assert!(scenes >= 3 && better * 2 >= scenes, "more successes in {better} of {scenes} scenes with a fragile first success");
+}

@@ -13,6 +13,7 @@ pub mod handover;
 pub mod levels;
 pub mod oracle;
 pub mod presets;
+pub mod robust_throw;
 pub mod saturation;
 pub mod scene_capacity;
 pub mod slurm;

@@ -77,20 +77,24 @@ pub fn solve(env: &mut ThrowEnv, object: ObjectKind, scene: &Scene, settings: Or
             generation.push((s, a));
         }
         generation.sort_by(|x, y| y.0.total_cmp(&x.0));
-        let elites = &generation[..settings.elites.min(generation.len())];
-        for k in 0..4 {
-            let m = elites.iter().map(|e| e.1[k]).sum::<f64>() / elites.len() as f64;
-            let v = elites.iter().map(|e| (e.1[k] - m).powi(2)).sum::<f64>() / elites.len() as f64;
-            mean[k] = m;
-            // A floor on the spread keeps the search from collapsing before it succeeds.
-            std[k] = v.sqrt().max(0.05);
-        }
+        let elites: Vec<[f64; 4]> = generation[..settings.elites.min(generation.len())].iter().map(|e| e.1).collect();
+        // A floor on the spread keeps the search from collapsing before it succeeds.
+        (mean, std) = refit(&elites, 0.05);
     }
     Ok(best)
 }
 
-/// Standard normal draw (Box–Muller) from the oracle's own seeded RNG.
-fn gaussian(rng: &mut impl Rng) -> f64 {
+/// The next generation's mean and spread per component from the elites (best first), the spread
+/// held at `floor` or above.
+pub(crate) fn refit(elites: &[[f64; 4]], floor: f64) -> ([f64; 4], [f64; 4]) {
+    let n = elites.len().max(1) as f64;
+    let mean: [f64; 4] = std::array::from_fn(|k| elites.iter().map(|e| e[k]).sum::<f64>() / n);
+    let std = std::array::from_fn(|k| (elites.iter().map(|e| (e[k] - mean[k]).powi(2)).sum::<f64>() / n).sqrt().max(floor));
+    (mean, std)
+}
+
+/// Standard normal draw (Box–Muller) from a search's own seeded RNG.
+pub(crate) fn gaussian(rng: &mut impl Rng) -> f64 {
     let u1: f64 = rng.r#gen::<f64>().max(1e-12);
     let u2: f64 = rng.r#gen();
     (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()

@@ -6,6 +6,7 @@
 //! what a policy could reach: the oracle stops at its first success, which may sit at the edge
 //! of the region that succeeds, where a robust choice would sit in its middle.
 use super::oracle::{OracleSettings, solve};
+use super::robust_throw::{RobustSettings, robust_action};
 use crate::config::Config;
 use crate::pipeline::parallel::map_with_envs;
 use crate::pipeline::stats::wilson95;
@@ -24,6 +25,8 @@ pub struct TaskCheckSettings {
     pub oracle: OracleSettings,
     /// Re-throws of the oracle's action per solved scene under execution errors.
     pub repeats: usize,
+    /// Also search each solved scene for the throw with margin and re-throw it as often.
+    pub robust: Option<RobustSettings>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -40,6 +43,10 @@ pub struct CountCheck {
     pub noise_ceiling: f64,
     /// Share of solved scenes whose oracle action fails at least once under the errors.
     pub fragile: f64,
+    /// The same mean for the throw with margin (`robust_throw`), judged on the same draws as the
+    /// noise ceiling; absent unless asked for.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub robust_ceiling: Option<f64>,
     pub mean_oracle_throws: f64,
     pub invalid_throws: usize,
 }
@@ -50,6 +57,8 @@ struct SceneCheck {
     solvable: bool,
     /// Successes of the re-throws.
     repeated: usize,
+    /// Successes of the throw with margin under the same draws.
+    robust: usize,
     throws: usize,
     invalid: usize,
 }
@@ -71,17 +80,26 @@ pub fn check(cfg: &Config, object: ObjectKind, counts: &[usize], settings: TaskC
         let a: [f64; 4] = std::array::from_fn(|_| rng.gen_range(-1.0..=1.0));
         let random = env.step(&a, false)?;
         let found = solve(env, object, &scene, settings.oracle, seed)?;
-        let mut repeated = 0;
         let mut invalid = usize::from(!kernel.valid) + usize::from(!random.valid);
-        if found.solvable {
+        let mut rethrow = |env: &mut crate::task::env::ThrowEnv, a: &[f64; 4]| -> Result<usize> {
+            let mut wins = 0;
             for r in 0..settings.repeats {
                 env.reset_to_scene_executed(object, scene.clone(), Some(repeat_seed(seed, r)))?;
-                let o = env.step(&found.action, false)?;
-                repeated += usize::from(o.success);
+                let o = env.step(a, false)?;
+                wins += usize::from(o.success);
                 invalid += usize::from(!o.valid);
             }
+            Ok(wins)
+        };
+        let (mut repeated, mut robust) = (0, 0);
+        if found.solvable {
+            repeated = rethrow(env, &found.action)?;
+            if let Some(r) = settings.robust {
+                let a = robust_action(env, object, &scene, found.action, r, seed)?;
+                robust = rethrow(env, &a)?;
+            }
         }
-        Ok(SceneCheck { random: random.success, kernel: kernel.success, solvable: found.solvable, repeated, throws: found.throws, invalid })
+        Ok(SceneCheck { random: random.success, kernel: kernel.success, solvable: found.solvable, repeated, robust, throws: found.throws, invalid })
     })?;
     Ok(counts
         .iter()
@@ -104,6 +122,7 @@ pub fn check(cfg: &Config, object: ObjectKind, counts: &[usize], settings: TaskC
                 solvable_ci95: wilson95(solvable, n),
                 noise_ceiling: chunk.iter().map(per_scene).sum::<f64>() / n as f64,
                 fragile: if solvable == 0 { 0.0 } else { fragile as f64 / solvable as f64 },
+                robust_ceiling: settings.robust.filter(|_| settings.repeats > 0).map(|_| chunk.iter().map(|s| s.robust as f64).sum::<f64>() / (n * settings.repeats) as f64),
                 mean_oracle_throws: chunk.iter().map(|s| s.throws as f64).sum::<f64>() / n as f64,
                 invalid_throws: chunk.iter().map(|s| s.invalid).sum(),
             }
