@@ -40,6 +40,9 @@ pub fn read_task_check(path: &Path) -> Result<BTreeMap<usize, TaskReference>> {
     Ok(f.counts.into_iter().map(|c| (c.obstacles, c)).collect())
 }
 
+/// One per-count number a task check holds.
+type Reading = fn(&TaskReference) -> f64;
+
 fn spread(s: Option<Spread>) -> String {
     match s {
         Some(s) if s.seeds > 1 => format!("{:.2} [{:.2}–{:.2}]", s.mean, s.min, s.max),
@@ -75,7 +78,7 @@ pub fn markdown(left: &Preset, right: &Preset) -> String {
             }
         }
         if object == "milk" {
-            let refs: [(&str, fn(&TaskReference) -> f64); 4] = [
+            let refs: [(&str, Reading); 4] = [
                 ("random action", |r| r.random_success),
                 ("kernel (a = 0)", |r| r.kernel_success),
                 ("oracle solvable", |r| r.solvable),
