@@ -174,11 +174,7 @@ pub fn run(_cfg: Config, what: What) -> Result<()> {
                 }
                 let threads = cfg.train.threads();
                 pool = pool.max(threads.learner_threads);
-                let repr = match cfg.train.repr {
-                    crate::pipeline::settings::Repr::Epr => "EPR",
-                    crate::pipeline::settings::Repr::Pfr => "PFR",
-                };
-                plans.insert(format!("threads ({repr} cells): {threads}"));
+                plans.insert(format!("threads ({} cells): {threads}", cfg.train.repr));
             }
             for p in plans {
                 say!("{p}")?;

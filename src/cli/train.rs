@@ -140,10 +140,10 @@ pub fn run(cfg: Config, args: Args) -> Result<()> {
         }
         (None, None) => bail!("give --out DIR for a new run or --resume DIR to continue one"),
     };
-    cfg.train.check_thread_budget()?;
     let threads = cfg.train.threads();
+    cfg.train.check_threads(threads)?;
     let mut cfg = cfg;
-    cfg.train = cfg.train.with_threads();
+    cfg.train = cfg.train.with_threads_of(threads);
     say!("threads: {threads}")?;
     // SAFETY: set before any other thread of this process exists.
     unsafe { crate::learning::blas::set_learner_threads(threads.learner_threads) };
@@ -158,7 +158,7 @@ pub fn run(cfg: Config, args: Args) -> Result<()> {
     say!(
         "{} {} {} obstacles={}: evaluation success {:.3} [{:.3}, {:.3}], collision {:.3}, reward {:.3} over {} held-out scenes at step {} ({:.0} s); policy in {}",
         cfg.learner.algo.name(),
-        match tc.repr { Repr::Epr => "EPR".to_string(), Repr::Pfr => format!("PFR{}", cfg.pfr.grid) },
+        match tc.repr { Repr::Epr => tc.repr.to_string(), Repr::Pfr => format!("{}{}", tc.repr, cfg.pfr.grid) },
         tc.object,
         tc.obstacles,
         e.success_rate,

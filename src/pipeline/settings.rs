@@ -17,6 +17,16 @@ pub enum Repr {
     Pfr,
 }
 
+/// The paper's names: EPR, PFR.
+impl fmt::Display for Repr {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Repr::Epr => "EPR",
+            Repr::Pfr => "PFR",
+        })
+    }
+}
+
 /// How many obstacles each training scene has: a fixed count, or drawn from 0–5 per episode.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(try_from = "String", into = "String")]
@@ -169,8 +179,9 @@ impl TrainConfig {
         self.check_threads(self.threads())
     }
 
-    fn check_threads(&self, t: Threads) -> Result<()> {
-        if t.cpus() > t.cores && !self.oversubscribe && !(t.chosen && t.cores == 1) {
+    /// `check_thread_budget` on a plan already resolved.
+    pub fn check_threads(&self, t: Threads) -> Result<()> {
+        if t.cpus() > t.cores && !self.oversubscribe && !t.oversubscribes_by_design() {
             bail!(
                 "{} workers + {} learner threads exceed the {} cores this process may use (pass --oversubscribe to allow it)",
                 t.workers,
@@ -186,11 +197,12 @@ impl TrainConfig {
         self.with_threads_of(self.threads())
     }
 
-    fn with_threads_of(&self, t: Threads) -> TrainConfig {
+    /// `with_threads` with a plan already resolved.
+    pub fn with_threads_of(&self, t: Threads) -> TrainConfig {
         let mut c = self.clone();
         if !self.sync {
             (c.workers, c.learner_threads) = (t.workers, t.learner_threads);
-            c.oversubscribe |= t.chosen && t.workers + t.learner_threads > t.cores && (t.beside || t.cores == 1);
+            c.oversubscribe |= t.oversubscribes_by_design();
         }
         c
     }
@@ -213,6 +225,12 @@ pub struct Threads {
 }
 
 impl Threads {
+    /// Whether the plan was chosen to run more threads than cores on purpose: PFR's worker
+    /// beside a learner on every core, or any plan on one core.
+    pub fn oversubscribes_by_design(&self) -> bool {
+        self.chosen && self.workers + self.learner_threads > self.cores && (self.beside || self.cores == 1)
+    }
+
     /// The cores the plan occupies: a worker riding beside the learner takes none of its own.
     pub fn cpus(&self) -> usize {
         match (self.workers, self.beside) {
