@@ -47,8 +47,8 @@ M = [
      "    let ent_loss = (log_alpha.broadcast_mul(&logp_pi.detach().affine(1.0, entropy.target)?)?.mean_all()? * -1.0)?;\n"
      "    entropy.opt.minimize(&entropy.log_alpha, &ent_loss)?;\n    let alpha = entropy.alpha()?;\n"),
     ("the CNN's second convolution's weight gradient zeroed", "src/learning/conv.rs",
-     "let dw = if param_grads::write_slice(w, &dw)? {",
-     "let dw = if param_grads::write_slice(w, &if self.c > 1 { vec![0.0; dw.len()] } else { dw.clone() })? {"),
+     "let dw = if param_grads::write_slice(sink, w, &dw)? {",
+     "let dw = if param_grads::write_slice(sink, w, &if self.c > 1 { vec![0.0; dw.len()] } else { dw.clone() })? {"),
     ("SAC's next-state entropy term dropped", "src/learning/sac.rs",
      "agent.bellman(batch, &(next_q - (next_logp * alpha)?)?)?", "{ let _ = next_logp; agent.bellman(batch, &next_q)? }"),
     ("done flags ignored", "src/learning/agent.rs",

@@ -132,7 +132,7 @@ impl Adam {
             targets: average.map(|p| p.targets.to_vec()),
             record: self.last_grads.is_some(),
         });
-        let (store, lent) = self.grads.backward_stepping(loss, lend);
+        let (store, lent) = self.grads.backward_stepping(&params.sink, loss, lend);
         if let Some(lent) = lent {
             self.moments = lent.state;
         }
@@ -219,6 +219,7 @@ impl Adam {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::learning::chain::{ChainOp, Layer};
     use crate::learning::dense::LinearOp;
     use crate::learning::params::ParamBuilder;
     use rand::SeedableRng;
@@ -238,12 +239,13 @@ mod tests {
         p.vars.iter().map(|v| Ok(v.as_tensor().flatten_all()?.to_vec1::<f32>()?)).collect()
     }
 
-    /// ½‖x·W + b‖², from each input in `xs` (a weight read twice when there are two).
+    /// ½‖x·W + b‖², from each input in `xs` (a weight read twice when there are two), the
+    /// layer built as the networks build it (a chain of one, with the set's sink).
     fn loss(p: &ParamSet, xs: &[&Tensor]) -> Result<Tensor> {
-        let op = LinearOp { relu: false, bf16: false };
+        let op = || ChainOp::new(vec![Layer::Dense(LinearOp { relu: false, bf16: false })], Vec::new(), Some(p.sink.clone()));
         let mut total = Tensor::zeros((), candle_core::DType::F32, &Device::Cpu)?;
         for x in xs {
-            total = (total + (x.apply_op3(p.vars[0].as_tensor(), p.vars[1].as_tensor(), op)?.sqr()?.sum_all()? * 0.5)?)?;
+            total = (total + (x.apply_op3(p.vars[0].as_tensor(), p.vars[1].as_tensor(), op()?)?.sqr()?.sum_all()? * 0.5)?)?;
         }
         Ok(total)
     }

@@ -7,7 +7,7 @@ use super::hyperparams::{Algo, LearnerConfig};
 use super::net_spec::{InputSpec, NetSpec};
 use super::nets::{ActorNet, CriticNet};
 use super::noise::normal_tensor;
-use super::params::{ParamBuilder, ParamSet};
+use super::params::{ParamBuilder, ParamSet, Weights};
 use super::policy::{Explore, Policy};
 use super::{sac, td3};
 use anyhow::{Context, Result, bail};
@@ -46,11 +46,11 @@ pub struct Agent {
     pub actor_p: ParamSet,
     pub actor_opt: Adam,
     /// TD3 and DDPG only.
-    pub actor_target: Option<Vec<Tensor>>,
+    pub actor_target: Option<Weights>,
     pub critic: CriticNet,
     pub critic_p: ParamSet,
     pub critic_opt: Adam,
-    pub critic_target: Vec<Tensor>,
+    pub critic_target: Weights,
     /// SAC only.
     pub entropy: Option<Entropy>,
     /// Noise for the losses (policy samples of the current state).
@@ -174,7 +174,7 @@ impl Agent {
     /// The critic as the actor loss reads it: a gradient-free view of its (just stepped) weights,
     /// and the batch's encoder features: those of the critic loss, detached, when
     /// `reuse_critic_features` is on, else encoded again with the stepped encoder (SB3's order).
-    pub fn critic_view_for_actor(&self, critic_loss_features: &Tensor, obs: &Tensor) -> Result<(Vec<Tensor>, Tensor)> {
+    pub fn critic_view_for_actor(&self, critic_loss_features: &Tensor, obs: &Tensor) -> Result<(Weights, Tensor)> {
         let view = self.critic_p.detached();
         let features = if self.hp.reuse_critic_features { critic_loss_features.detach() } else { self.critic.features(&view, obs)? };
         Ok((view, features))
@@ -227,9 +227,9 @@ impl Agent {
     pub fn load_state(&mut self, map: &HashMap<String, Tensor>) -> Result<()> {
         self.actor_p.load_from(map)?;
         self.critic_p.load_from(map)?;
-        self.critic_target = self.critic_p.take_like(map, "target.")?;
+        self.critic_target = self.critic_p.take_like(map, "target.")?.into();
         if self.actor_target.is_some() {
-            self.actor_target = Some(self.actor_p.take_like(map, "target.")?);
+            self.actor_target = Some(self.actor_p.take_like(map, "target.")?.into());
         }
         self.actor_opt.load_from("opt.actor", &self.actor_p, map)?;
         self.critic_opt.load_from("opt.critic", &self.critic_p, map)?;

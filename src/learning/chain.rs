@@ -19,7 +19,7 @@ use super::conv::Conv3x3;
 use super::dense::LinearOp;
 use super::layer_norm::LayerNormOp;
 use super::tensor_storage::{slice, with_data};
-use super::param_grads::LayerGrads;
+use super::param_grads::{GradSink, LayerGrads};
 use super::scratch;
 use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
 use std::sync::Mutex;
@@ -44,11 +44,12 @@ impl Layer {
         }
     }
 
-    fn backward(&self, x: &[f32], w: &Tensor, b: &Tensor, y: &[f32], g: &[f32], want_dx: bool) -> candle_core::Result<LayerGrads> {
+    #[allow(clippy::too_many_arguments)]
+    fn backward(&self, x: &[f32], w: &Tensor, b: &Tensor, y: &[f32], g: &[f32], want_dx: bool, sink: Option<&GradSink>) -> candle_core::Result<LayerGrads> {
         match self {
-            Layer::Conv(c) => c.backward_slices(x, w, b, y, g, want_dx),
-            Layer::Dense(d) => d.backward_slices(x, w, b, y, g, want_dx),
-            Layer::Norm(n) => n.backward_slices(x, w, b, y, g, want_dx),
+            Layer::Conv(c) => c.backward_slices(x, w, b, y, g, want_dx, sink),
+            Layer::Dense(d) => d.backward_slices(x, w, b, y, g, want_dx, sink),
+            Layer::Norm(n) => n.backward_slices(x, w, b, y, g, want_dx, sink),
         }
     }
 }
@@ -59,16 +60,19 @@ pub struct ChainOp {
     held: Vec<[Tensor; 2]>,
     /// Every layer's output but the last's, kept from the forward for the backward.
     acts: Mutex<Option<Vec<Vec<f32>>>>,
+    /// Where the weights' gradients go when their optimizer's backward runs (live weights).
+    sink: Option<GradSink>,
 }
 
 impl ChainOp {
     /// The op over `layers` (at least one); `held` are the parameters of all but the last, which
-    /// must track gradients alike with the last layer's (live weights or a detached view).
-    pub fn new(layers: Vec<Layer>, held: Vec<[Tensor; 2]>) -> candle_core::Result<Self> {
+    /// must track gradients alike with the last layer's (live weights or a detached view), and
+    /// `sink` is their parameter set's when they are live.
+    pub fn new(layers: Vec<Layer>, held: Vec<[Tensor; 2]>, sink: Option<GradSink>) -> candle_core::Result<Self> {
         if layers.is_empty() || held.len() + 1 != layers.len() {
             candle_core::bail!("layer chain: {} layers with {} held parameter pairs", layers.len(), held.len());
         }
-        Ok(Self { layers, held, acts: Mutex::new(None) })
+        Ok(Self { layers, held, acts: Mutex::new(None), sink })
     }
 }
 
@@ -81,7 +85,8 @@ impl Drop for ChainOp {
     }
 }
 
-/// A held layer's gradient candle was handed back means no `ParamGrads` backward was running.
+/// A held layer's gradient candle was handed back means no optimizer's backward was running
+/// on its parameters (the op has no sink, or the sink was closed).
 fn landed(grads: [Option<Tensor>; 2]) -> candle_core::Result<()> {
     if grads.iter().any(Option::is_some) {
         candle_core::bail!("a layer chain's inner gradients need an optimizer's buffers (a ParamGrads backward)");
@@ -122,11 +127,11 @@ impl CustomOp3 for ChainOp {
         let n = self.layers.len();
         with_data(x, |xv| {
             let input = |i: usize| if i == 0 { xv } else { acts[i - 1].as_slice() };
-            let (mut g, dw, db) = with_data(res, |y| with_data(grad, |g| self.layers[n - 1].backward(input(n - 1), w, b, y, g, below[n - 1])))?;
+            let (mut g, dw, db) = with_data(res, |y| with_data(grad, |g| self.layers[n - 1].backward(input(n - 1), w, b, y, g, below[n - 1], self.sink.as_ref())))?;
             for i in (0..n - 1).rev() {
                 let Some(gi) = g.take() else { break };
                 let [wi, bi] = &self.held[i];
-                let (dx, dwi, dbi) = self.layers[i].backward(input(i), wi, bi, &acts[i], &gi, below[i])?;
+                let (dx, dwi, dbi) = self.layers[i].backward(input(i), wi, bi, &acts[i], &gi, below[i], self.sink.as_ref())?;
                 scratch::give(gi);
                 landed([dwi, dbi])?;
                 g = dx;
@@ -153,8 +158,6 @@ mod tests {
         shapes.iter().enumerate().map(|(i, s)| Var::from_vec(ramp(s.iter().product(), 0.02 + 0.01 * i as f32), *s, &Device::Cpu)).collect()
     }
 
-    type ParamAndInputGrads = (Vec<Vec<f32>>, Option<Vec<f32>>);
-
     /// The chain's output, its parameters' gradients and the input's (when it has one), as the
     /// layers give them one node each (`layered`) and as one chain.
     fn compare(input: &Tensor, layers: &[Layer], params: &[Var], input_var: Option<&Var>) -> Result<()> {
@@ -169,20 +172,21 @@ mod tests {
         }
         let n = t.len();
         let held = t[..n - 2].chunks(2).map(|p| [p[0].clone(), p[1].clone()]).collect();
-        let chained = input.apply_op3(t[n - 2], t[n - 1], ChainOp::new(layers.to_vec(), held)?)?;
+        let sink = GradSink::default();
+        let chained = input.apply_op3(t[n - 2], t[n - 1], ChainOp::new(layers.to_vec(), held, Some(sink.clone()))?)?;
         assert_eq!(chained.flatten_all()?.to_vec1::<f32>()?, layered.flatten_all()?.to_vec1::<f32>()?, "values");
         let weights = Tensor::from_vec(ramp(chained.elem_count(), 0.3), chained.dims(), input.device())?;
-        let grads = |f: &Tensor| -> Result<ParamAndInputGrads> {
-            let mut g = ParamGrads::new(params);
-            let store = g.backward(&(f * &weights)?.sum_all()?)?;
-            let dx = match input_var {
-                Some(x) => Some(store.get(x.as_tensor()).context("no input gradient")?.flatten_all()?.to_vec1::<f32>()?),
-                None => None,
-            };
-            let dp = (0..n).map(|i| g.get(i).map(<[f32]>::to_vec).with_context(|| format!("parameter {i} has no gradient"))).collect::<Result<_>>()?;
-            Ok((dp, dx))
-        };
-        let ((want, want_dx), (got, got_dx)) = (grads(&layered)?, grads(&chained)?);
+        let flat = |g: Option<&Tensor>, what: String| -> Result<Vec<f32>> { Ok(g.with_context(|| format!("{what} has no gradient"))?.flatten_all()?.to_vec1::<f32>()?) };
+        let dx_of = |store: &candle_core::backprop::GradStore| input_var.map(|x| flat(store.get(x.as_tensor()), "the input".into())).transpose();
+        // The layers as nodes hand candle every gradient; the chain puts its parameters' into
+        // the buffers its sink holds during the backward.
+        let store = (&layered * &weights)?.sum_all()?.backward()?;
+        let want: Vec<Vec<f32>> = params.iter().enumerate().map(|(i, v)| flat(store.get(v.as_tensor()), format!("parameter {i}"))).collect::<Result<_>>()?;
+        let want_dx = dx_of(&store)?;
+        let mut g = ParamGrads::new(params);
+        let store = g.backward(&sink, &(&chained * &weights)?.sum_all()?)?;
+        let got: Vec<Vec<f32>> = (0..n).map(|i| g.get(i).map(<[f32]>::to_vec).with_context(|| format!("parameter {i} has no gradient"))).collect::<Result<_>>()?;
+        let got_dx = dx_of(&store)?;
         for (i, (w, g)) in want.iter().zip(&got).enumerate() {
             assert!(w.iter().any(|v| *v != 0.0), "parameter {i}: zero gradient proves nothing");
             assert_eq!(g, w, "parameter {i}'s gradient");

@@ -22,7 +22,7 @@ use super::blas::{self, Bf16Kernel, DirectConv, Operand, ProductShape, to_bf16, 
 pub use super::conv_direct::{K, out_side};
 use super::conv_direct::{self, Geometry};
 use super::tensor_storage::{candle_err, with_data};
-use super::param_grads::{self, LayerGrads};
+use super::param_grads::{self, GradSink, LayerGrads};
 use super::{scratch, vector_loops};
 use candle_core::Tensor;
 use std::ops::Range;
@@ -154,7 +154,7 @@ mod node {
         }
 
         fn bwd(&self, x: &Tensor, w: &Tensor, bias: &Tensor, res: &Tensor, grad: &Tensor) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
-            let (dx, dw, db) = with_data(x, |xv| with_data(res, |yv| with_data(grad, |gv| self.backward_slices(xv, w, bias, yv, gv, x.track_op()))))?;
+            let (dx, dw, db) = with_data(x, |xv| with_data(res, |yv| with_data(grad, |gv| self.backward_slices(xv, w, bias, yv, gv, x.track_op(), None))))?;
             let dx = dx.map(|dx| Tensor::from_vec(dx, x.dims(), x.device())).transpose()?;
             Ok((dx, dw, db))
         }
@@ -213,9 +213,10 @@ impl Conv3x3 {
     }
 
     /// The backward from the images x, the output y and its gradient: dx when `want_dx`; dW and
-    /// db when `w` tracks gradients, into the update's buffers when a `ParamGrads` backward runs
-    /// (then None), else as tensors for candle.
-    pub fn backward_slices(&self, xv: &[f32], w: &Tensor, bias: &Tensor, yv: &[f32], gv: &[f32], want_dx: bool) -> candle_core::Result<LayerGrads> {
+    /// db when `w` tracks gradients, into the update's buffers when `sink` holds them (then
+    /// None), else as tensors for candle.
+    #[allow(clippy::too_many_arguments)]
+    pub fn backward_slices(&self, xv: &[f32], w: &Tensor, bias: &Tensor, yv: &[f32], gv: &[f32], want_dx: bool, sink: Option<&GradSink>) -> candle_core::Result<LayerGrads> {
         let (k, o) = w.dims2()?;
         let b = xv.len() / self.in_row();
         if xv.len() != b * self.in_row() || k != K * K * self.c || yv.len() != b * self.out_row(o) || gv.len() != yv.len() {
@@ -233,8 +234,8 @@ impl Conv3x3 {
         let Some((dw, db)) = dw else { return Ok((dx, None, None)) };
         // Into the update's gradient buffers when one runs (see `param_grads`).
         let dev = w.device();
-        let dw = if param_grads::write_slice(w, &dw)? { None } else { Some(Tensor::from_vec(dw, (k, o), dev)?) };
-        let db = if param_grads::write_slice(bias, &db)? { None } else { Some(Tensor::from_vec(db, o, dev)?) };
+        let dw = if param_grads::write_slice(sink, w, &dw)? { None } else { Some(Tensor::from_vec(dw, (k, o), dev)?) };
+        let db = if param_grads::write_slice(sink, bias, &db)? { None } else { Some(Tensor::from_vec(db, o, dev)?) };
         Ok((dx, dw, db))
     }
 

@@ -7,7 +7,7 @@
 //! The networks run it inside a `chain` (several layers as one node) through its passes on slices.
 use super::blas::{self, Operand, matmul_in};
 use super::tensor_storage::{candle_err, slice, with_data};
-use super::param_grads::{self, LayerGrads};
+use super::param_grads::{self, GradSink, LayerGrads};
 use super::{scratch, vector_loops};
 use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
 
@@ -31,9 +31,10 @@ impl LinearOp {
     }
 
     /// The backward from the input x, the output y and its gradient: dx when `want_dx`; dW and
-    /// db when `w` tracks gradients, into the update's buffers when a `ParamGrads` backward runs
-    /// (then None), else as tensors for candle.
-    pub fn backward_slices(&self, x: &[f32], w: &Tensor, b: &Tensor, y: &[f32], grad: &[f32], want_dx: bool) -> candle_core::Result<LayerGrads> {
+    /// db when `w` tracks gradients, into the update's buffers when `sink` holds them (then
+    /// None), else as tensors for candle.
+    #[allow(clippy::too_many_arguments)]
+    pub fn backward_slices(&self, x: &[f32], w: &Tensor, b: &Tensor, y: &[f32], grad: &[f32], want_dx: bool, sink: Option<&GradSink>) -> candle_core::Result<LayerGrads> {
         let (fan_in, fan_out) = w.dims2()?;
         let rows = grad.len() / fan_out.max(1);
         if grad.len() != rows * fan_out || x.len() != rows * fan_in || y.len() != grad.len() {
@@ -62,7 +63,7 @@ impl LinearOp {
         // dW = xᵀ·g: xᵀ(i, r) = x[r·in + i]; into the update's gradient buffer when one runs.
         let dw_into = |dw: &mut [f32], accumulate: bool| matmul_in(self.bf16, dw, fan_in, fan_out, rows, Operand { data: x, rs: 1, cs: fan_in }, Operand { data: g, rs: fan_out, cs: 1 }, accumulate).map_err(candle_err);
         let dev = w.device();
-        let landed = if self.bf16 { param_grads::write(w, dw_into)? } else { self.weight_grad_in_pieces(x, g, w, rows, fan_in, fan_out)? };
+        let landed = if self.bf16 { param_grads::write(sink, w, dw_into)? } else { self.weight_grad_in_pieces(sink, x, g, w, (rows, fan_in, fan_out))? };
         let dw = if landed {
             None
         } else {
@@ -72,7 +73,7 @@ impl LinearOp {
         };
         let mut db = vec![0.0f32; fan_out];
         blas::add_row_sums(&mut db, g);
-        let db = if param_grads::write_slice(b, &db)? { None } else { Some(Tensor::from_vec(db, fan_out, dev)?) };
+        let db = if param_grads::write_slice(sink, b, &db)? { None } else { Some(Tensor::from_vec(db, fan_out, dev)?) };
         Ok((dx, dw, db))
     }
 }
@@ -80,12 +81,12 @@ impl LinearOp {
 impl LinearOp {
     /// dW = xᵀ·g (f32) into the update's buffers, in pieces of W's rows as MKL would make it
     /// (`blas::piece_bounds`), so that an optimizer lent to the backward steps each piece while
-    /// it is in cache; false when no `ParamGrads` backward runs.
-    fn weight_grad_in_pieces(&self, x: &[f32], g: &[f32], w: &Tensor, rows: usize, fan_in: usize, fan_out: usize) -> candle_core::Result<bool> {
+    /// it is in cache; false when `sink` holds no buffers.
+    fn weight_grad_in_pieces(&self, sink: Option<&GradSink>, x: &[f32], g: &[f32], w: &Tensor, (rows, fan_in, fan_out): (usize, usize, usize)) -> candle_core::Result<bool> {
         let xt = |from: usize| Operand { data: &x[from..], rs: 1, cs: fan_in };
         let g = Operand { data: g, rs: fan_out, cs: 1 };
         let bounds = if fan_in >= fan_out { blas::piece_bounds(fan_in, fan_out, rows) } else { vec![0, fan_in] };
-        let landed = param_grads::write_rows(w, fan_out, &bounds, &|dst, w_rows, accumulate, threads| {
+        let landed = param_grads::write_rows(sink, w, fan_out, &bounds, &|dst, w_rows, accumulate, threads| {
             blas::product(dst, fan_out, w_rows.len(), fan_out, rows, xt(w_rows.start), g, accumulate, threads);
             Ok(())
         })?;
@@ -111,7 +112,7 @@ impl CustomOp3 for LinearOp {
     }
 
     fn bwd(&self, x: &Tensor, w: &Tensor, b: &Tensor, res: &Tensor, grad: &Tensor) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
-        let (dx, dw, db) = with_data(x, |xv| with_data(res, |y| with_data(grad, |g| self.backward_slices(xv, w, b, y, g, x.track_op()))))?;
+        let (dx, dw, db) = with_data(x, |xv| with_data(res, |y| with_data(grad, |g| self.backward_slices(xv, w, b, y, g, x.track_op(), None))))?;
         let dx = dx.map(|dx| Tensor::from_vec(dx, x.dims(), x.device())).transpose()?;
         Ok((dx, dw, db))
     }

@@ -2,7 +2,7 @@
 //! torch.nn.LayerNorm (biased variance, ε = 1e-5, γ = 1 and β = 0 at first) followed by the
 //! layer's activation: one layer of a `chain` (a hidden layer of an MLP with
 //! `learner.layer_norm`, between its dense product and its ReLU), with its own backward.
-use super::param_grads::{self, LayerGrads};
+use super::param_grads::{self, GradSink, LayerGrads};
 use super::tensor_storage::{slice, with_data};
 use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
 
@@ -41,8 +41,9 @@ impl LayerNormOp {
     }
 
     /// dx (when wanted), dγ and dβ (when γ tracks gradients; into the update's buffers when a
-    /// `ParamGrads` backward runs) from the input, the output and its gradient.
-    pub fn backward_slices(&self, x: &[f32], gamma: &Tensor, beta: &Tensor, y: &[f32], grad: &[f32], want_dx: bool) -> candle_core::Result<LayerGrads> {
+    /// `sink` holds them) from the input, the output and its gradient.
+    #[allow(clippy::too_many_arguments)]
+    pub fn backward_slices(&self, x: &[f32], gamma: &Tensor, beta: &Tensor, y: &[f32], grad: &[f32], want_dx: bool, sink: Option<&GradSink>) -> candle_core::Result<LayerGrads> {
         let width = gamma.elem_count();
         let rows = x.len() / width.max(1);
         if x.len() != rows * width || y.len() != x.len() || grad.len() != x.len() {
@@ -91,8 +92,8 @@ impl LayerNormOp {
             return Ok((dx, None, None));
         }
         let dev = gamma.device();
-        let dgamma = if param_grads::write_slice(gamma, &dgamma)? { None } else { Some(Tensor::from_vec(dgamma, width, dev)?) };
-        let dbeta = if param_grads::write_slice(beta, &dbeta)? { None } else { Some(Tensor::from_vec(dbeta, width, dev)?) };
+        let dgamma = if param_grads::write_slice(sink, gamma, &dgamma)? { None } else { Some(Tensor::from_vec(dgamma, width, dev)?) };
+        let dbeta = if param_grads::write_slice(sink, beta, &dbeta)? { None } else { Some(Tensor::from_vec(dbeta, width, dev)?) };
         Ok((dx, dgamma, dbeta))
     }
 }
@@ -112,7 +113,7 @@ impl CustomOp3 for LayerNormOp {
     }
 
     fn bwd(&self, x: &Tensor, gamma: &Tensor, beta: &Tensor, res: &Tensor, grad: &Tensor) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
-        let (dx, dg, db) = with_data(x, |xv| with_data(res, |y| with_data(grad, |g| self.backward_slices(xv, gamma, beta, y, g, x.track_op()))))?;
+        let (dx, dg, db) = with_data(x, |xv| with_data(res, |y| with_data(grad, |g| self.backward_slices(xv, gamma, beta, y, g, x.track_op(), None))))?;
         let dx = dx.map(|dx| Tensor::from_vec(dx, x.dims(), x.device())).transpose()?;
         Ok((dx, dg, db))
     }

@@ -8,7 +8,7 @@ use super::dense::LinearOp;
 use super::layer_norm::LayerNormOp;
 use super::hyperparams::EncoderSpec;
 use super::net_spec::{InputSpec, NetSpec};
-use super::params::ParamBuilder;
+use super::params::{ParamBuilder, Weights};
 use super::precision::Precision;
 use anyhow::{Context, Result};
 use candle_core::{D, Tensor};
@@ -28,44 +28,44 @@ impl Linear {
         Ok(Self { w, b })
     }
 
-    pub fn forward(&self, p: &[Tensor], x: &Tensor) -> Result<Tensor> {
+    pub fn forward(&self, p: &Weights, x: &Tensor) -> Result<Tensor> {
         self.apply(p, x, false, Precision::F32)
     }
 
     /// This layer as the convolution `op` on `b` images, in bf16 where `precision` puts a
     /// product of its size.
-    fn conv_op(&self, p: &[Tensor], b: usize, op: Conv3x3, precision: Precision) -> Result<Conv3x3> {
+    fn conv_op(&self, p: &Weights, b: usize, op: Conv3x3, precision: Precision) -> Result<Conv3x3> {
         let (k, o) = p[self.w].dims2()?;
         let pixels = b * conv::out_side(op.h) * conv::out_side(op.w);
         Ok(Conv3x3 { bf16: precision.bf16_for(2 * pixels * k * o), ..op })
     }
 
     /// This layer as a fused dense layer on `rows` inputs.
-    fn linear_op(&self, p: &[Tensor], rows: usize, relu: bool, precision: Precision) -> Result<LinearOp> {
+    fn linear_op(&self, p: &Weights, rows: usize, relu: bool, precision: Precision) -> Result<LinearOp> {
         let (fan_in, fan_out) = p[self.w].dims2()?;
         Ok(LinearOp { relu, bf16: precision.bf16_for(2 * rows * fan_in * fan_out) })
     }
 
     /// Its weights and bias, contiguous.
-    fn params(&self, p: &[Tensor]) -> Result<[Tensor; 2]> {
+    fn params(&self, p: &Weights) -> Result<[Tensor; 2]> {
         Ok([p[self.w].contiguous()?, p[self.b].contiguous()?])
     }
 
     /// act(x·W + b) as one fused node (see `dense`); its products in bf16 when `precision` says
     /// so for their size.
-    pub fn apply(&self, p: &[Tensor], x: &Tensor, relu: bool, precision: Precision) -> Result<Tensor> {
+    pub fn apply(&self, p: &Weights, x: &Tensor, relu: bool, precision: Precision) -> Result<Tensor> {
         let op = self.linear_op(p, x.dim(0)?, relu, precision)?;
-        let [w, b] = self.params(p)?;
-        Ok(x.contiguous()?.apply_op3(&w, &b, op)?)
+        chain(&x.contiguous()?, vec![Layer::Dense(op)], vec![self.params(p)?], p)
     }
 }
 
-/// `layers` applied to x as one node (`chain`), `params` each layer's weights and bias. All
-/// must track gradients alike: the op shows candle the last layer's only.
-fn chain(x: &Tensor, layers: Vec<Layer>, mut params: Vec<[Tensor; 2]>) -> Result<Tensor> {
+/// `layers` applied to x as one node (`chain`), `params` each layer's weights and bias, taken
+/// from `from` (whose sink the op carries). All must track gradients alike: the op shows candle
+/// the last layer's only.
+fn chain(x: &Tensor, layers: Vec<Layer>, mut params: Vec<[Tensor; 2]>, from: &Weights) -> Result<Tensor> {
     let [w, b] = params.pop().context("a chain of no layers")?;
     anyhow::ensure!(params.iter().flatten().chain([&b]).all(|t| t.track_op() == w.track_op()), "a layer chain's parameters are partly detached");
-    Ok(x.apply_op3(&w, &b, ChainOp::new(layers, params)?)?)
+    Ok(x.apply_op3(&w, &b, ChainOp::new(layers, params, from.sink().cloned())?)?)
 }
 
 /// torch.nn.LayerNorm's scale γ (ones) and shift β (zeros) over `width` features.
@@ -82,7 +82,7 @@ impl Norm {
         Ok(Self { gamma, beta })
     }
 
-    fn params(&self, p: &[Tensor]) -> Result<[Tensor; 2]> {
+    fn params(&self, p: &Weights) -> Result<[Tensor; 2]> {
         Ok([p[self.gamma].contiguous()?, p[self.beta].contiguous()?])
     }
 }
@@ -111,7 +111,7 @@ impl Mlp {
         Ok(Self { layers, norms, relu_out, precision })
     }
 
-    pub fn forward(&self, p: &[Tensor], x: &Tensor) -> Result<Tensor> {
+    pub fn forward(&self, p: &Weights, x: &Tensor) -> Result<Tensor> {
         let rows = x.dim(0)?;
         let relu = |i: usize| self.relu_out || i + 1 < self.layers.len();
         let (mut layers, mut params) = (Vec::new(), Vec::new());
@@ -123,7 +123,7 @@ impl Mlp {
                 params.push(norm.params(p)?);
             }
         }
-        chain(&x.contiguous()?, layers, params)
+        chain(&x.contiguous()?, layers, params, p)
     }
 }
 
@@ -171,7 +171,7 @@ impl Encoder {
 
     /// Features of a batch of observation rows [B, input dim]. The observation itself never needs
     /// a gradient, so the first convolution computes none for its input.
-    pub fn forward(&self, p: &[Tensor], obs: &Tensor) -> Result<Tensor> {
+    pub fn forward(&self, p: &Weights, obs: &Tensor) -> Result<Tensor> {
         match self {
             Encoder::Flat { .. } => Ok(obs.clone()),
             Encoder::Cnn { side, extra, convs, channels, dense, precision, .. } => {
@@ -186,7 +186,7 @@ impl Encoder {
                 }
                 layers.push(Layer::Dense(dense.linear_op(p, b, true, *precision)?));
                 let params = convs.iter().chain([dense]).map(|l| l.params(p)).collect::<Result<_>>()?;
-                let f = chain(&grid, layers, params)?;
+                let f = chain(&grid, layers, params, p)?;
                 Ok(Tensor::cat(&[&f, &obs.narrow(1, side * side, *extra)?], 1)?)
             }
         }
@@ -216,18 +216,18 @@ impl ActorNet {
     }
 
     /// SAC: (mean, log_std) before squashing; TD3/DDPG: (tanh(out), None).
-    pub fn forward(&self, p: &[Tensor], obs: &Tensor) -> Result<(Tensor, Option<Tensor>)> {
+    pub fn forward(&self, p: &Weights, obs: &Tensor) -> Result<(Tensor, Option<Tensor>)> {
         self.squash(self.head(p, obs)?)
     }
 
     /// The head's outputs before any squashing: (mean or pre-tanh output u, log_std for SAC).
-    pub fn head(&self, p: &[Tensor], obs: &Tensor) -> Result<(Tensor, Option<Tensor>)> {
+    pub fn head(&self, p: &Weights, obs: &Tensor) -> Result<(Tensor, Option<Tensor>)> {
         self.head_from_features(p, &self.encoder.forward(p, obs)?)
     }
 
     /// `head` on encoder features computed elsewhere (the critic's, with
     /// `learner.actor_reads_critic_encoder`).
-    pub fn head_from_features(&self, p: &[Tensor], features: &Tensor) -> Result<(Tensor, Option<Tensor>)> {
+    pub fn head_from_features(&self, p: &Weights, features: &Tensor) -> Result<(Tensor, Option<Tensor>)> {
         let latent = self.trunk.forward(p, features)?;
         let mu = self.mu.forward(p, &latent)?;
         match &self.log_std {
@@ -287,7 +287,7 @@ impl CriticNet {
         Ok(Self { encoder, heads })
     }
 
-    pub fn features(&self, p: &[Tensor], obs: &Tensor) -> Result<Tensor> {
+    pub fn features(&self, p: &Weights, obs: &Tensor) -> Result<Tensor> {
         self.encoder.forward(p, obs)
     }
 
@@ -297,18 +297,18 @@ impl CriticNet {
     }
 
     /// Q-values [B, heads] from precomputed features.
-    pub fn q_from_features(&self, p: &[Tensor], features: &Tensor, act: &Tensor) -> Result<Tensor> {
+    pub fn q_from_features(&self, p: &Weights, features: &Tensor, act: &Tensor) -> Result<Tensor> {
         let x = Tensor::cat(&[features, act], 1)?;
         let qs = self.heads.iter().map(|h| h.forward(p, &x)).collect::<Result<Vec<_>>>()?;
         Ok(Tensor::cat(&qs, 1)?)
     }
 
-    pub fn q(&self, p: &[Tensor], obs: &Tensor, act: &Tensor) -> Result<Tensor> {
+    pub fn q(&self, p: &Weights, obs: &Tensor, act: &Tensor) -> Result<Tensor> {
         self.q_from_features(p, &self.features(p, obs)?, act)
     }
 
     /// The first head only (TD3's actor loss reads Q1).
-    pub fn q1_from_features(&self, p: &[Tensor], features: &Tensor, act: &Tensor) -> Result<Tensor> {
+    pub fn q1_from_features(&self, p: &Weights, features: &Tensor, act: &Tensor) -> Result<Tensor> {
         self.heads[0].forward(p, &Tensor::cat(&[features, act], 1)?)
     }
 

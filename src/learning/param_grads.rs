@@ -12,6 +12,12 @@
 //! it is in cache, and never goes out to memory and back. Its buffer, zeroed by the product before
 //! each piece is written (the first touch of 4 MB) and read again by the step, is not used at all.
 //! The step is the same per element, so the bits are too.
+//!
+//! The buffers reach the ops through a `GradSink`, a value the parameter set owns and hands with
+//! its live weights (`params::Weights`) to every op a forward builds from them; the optimizer
+//! puts its buffers into the set's sink for the length of its backward (`backward_stepping`)
+//! and takes them back after. An op built from detached weights, targets or snapshots carries
+//! no sink and hands candle its gradients.
 use super::{blas, tensor_storage};
 use anyhow::Result;
 use candle_core::backprop::GradStore;
@@ -19,7 +25,7 @@ use candle_core::{Tensor, TensorId};
 use rayon::prelude::*;
 use std::cell::RefCell;
 use std::ops::Range;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, MutexGuard};
 
 /// What a layer's backward on slices returns: its input's gradient (when asked), and its
 /// weights' and bias's for candle (None where they landed in the buffers or are not wanted).
@@ -55,9 +61,22 @@ pub struct ParamGrads {
     stepped: Vec<bool>,
 }
 
-thread_local! {
-    /// The buffers of the backward running on this thread, if it was started by `backward`.
-    static ACTIVE: RefCell<Option<ParamGrads>> = const { RefCell::new(None) };
+/// Where the ops built from one parameter set's live weights put their gradients: the set's
+/// optimizer's buffers while its backward runs, nothing otherwise (the ops then hand their
+/// gradients to candle). Clones share the one slot.
+#[derive(Clone, Default)]
+pub struct GradSink(Arc<Mutex<Option<ParamGrads>>>);
+
+impl GradSink {
+    fn slot(&self) -> MutexGuard<'_, Option<ParamGrads>> {
+        self.0.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+impl std::fmt::Debug for GradSink {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(if self.slot().is_some() { "GradSink(open)" } else { "GradSink(closed)" })
+    }
 }
 
 impl ParamGrads {
@@ -66,23 +85,29 @@ impl ParamGrads {
         Self { ids: vars.iter().map(|v| v.as_tensor().id()).collect(), bufs: vars.iter().map(|v| vec![0.0; v.elem_count()]).collect(), written: vec![false; n], stepping: None, stepped: vec![false; n] }
     }
 
-    /// `loss.backward()`, with the gradients of these parameters that fused ops compute landing
-    /// here; candle's store holds the rest (and none of what landed here).
-    pub fn backward(&mut self, loss: &Tensor) -> Result<GradStore> {
-        self.backward_stepping(loss, None).0
+    /// `loss.backward()`, with the gradients of these parameters that fused ops built with
+    /// `sink` compute landing here; candle's store holds the rest (and none of what landed here).
+    pub fn backward(&mut self, sink: &GradSink, loss: &Tensor) -> Result<GradStore> {
+        self.backward_stepping(sink, loss, None).0
     }
 
     /// `backward`, with `stepping` lent to it: the parameters whose gradients come in pieces
     /// (`write_rows`) are stepped during it (`stepped`) and get no buffer. The step and its state
     /// come back whatever the backward's outcome.
-    pub fn backward_stepping(&mut self, loss: &Tensor, stepping: Option<StepInBackward>) -> (Result<GradStore>, Option<StepInBackward>) {
+    pub fn backward_stepping(&mut self, sink: &GradSink, loss: &Tensor, stepping: Option<StepInBackward>) -> (Result<GradStore>, Option<StepInBackward>) {
         let lent = stepping.is_some();
-        self.written.fill(false);
-        self.stepped.fill(false);
-        self.stepping = stepping;
-        let previous = ACTIVE.with(|a| a.borrow_mut().replace(std::mem::take(self)));
+        {
+            let mut slot = sink.slot();
+            if slot.is_some() {
+                return (Err(anyhow::anyhow!("a backward of these parameters is already running")), stepping);
+            }
+            self.written.fill(false);
+            self.stepped.fill(false);
+            self.stepping = stepping;
+            *slot = Some(std::mem::take(self));
+        }
         let result = loss.backward();
-        let Some(back) = ACTIVE.with(|a| std::mem::replace(&mut *a.borrow_mut(), previous)) else {
+        let Some(back) = sink.slot().take() else {
             return (Err(anyhow::anyhow!("parameter gradients lost during backward")), None);
         };
         *self = back;
@@ -104,17 +129,16 @@ impl ParamGrads {
     }
 }
 
-/// For a fused op's backward: when a `ParamGrads::backward` is running on this thread and `w` is
-/// one of its parameters, runs `f(buffer, accumulate)`, which must overwrite the buffer with the
-/// gradient (accumulate false) or add it in (true), and returns true; else returns false and the
-/// op returns the gradient to candle as usual.
-pub fn write(w: &Tensor, f: impl FnOnce(&mut [f32], bool) -> candle_core::Result<()>) -> candle_core::Result<bool> {
-    // The buffer is taken out while `f` runs: a product waiting on the learner pool may run
-    // another learner's update on this thread (work stealing), whose backward installs its own
-    // buffers and puts these back before `f` resumes.
-    let taken = ACTIVE.with(|a| {
-        let mut active = a.borrow_mut();
-        let grads = active.as_mut()?;
+/// For a fused op's backward: when the op's `sink` holds an optimizer's buffers (its backward
+/// is running) and `w` is one of their parameters, runs `f(buffer, accumulate)`, which must
+/// overwrite the buffer with the gradient (accumulate false) or add it in (true), and returns
+/// true; else returns false and the op returns the gradient to candle as usual.
+pub fn write(sink: Option<&GradSink>, w: &Tensor, f: impl FnOnce(&mut [f32], bool) -> candle_core::Result<()>) -> candle_core::Result<bool> {
+    let Some(sink) = sink else { return Ok(false) };
+    // The buffer is taken out while `f` runs, with the slot unlocked: a product waiting on the
+    // learner pool may run another learner's update on this thread (work stealing), whose
+    // backward opens its own sink.
+    let taken = sink.slot().as_mut().and_then(|grads| {
         let i = grads.ids.iter().position(|id| *id == w.id())?;
         Some((i, std::mem::take(&mut grads.bufs[i]), grads.written[i], grads.stepped[i]))
     });
@@ -126,14 +150,17 @@ pub fn write(w: &Tensor, f: impl FnOnce(&mut [f32], bool) -> candle_core::Result
     } else {
         Err(candle_core::Error::Msg(format!("parameter gradient buffer of {} values for a tensor of {}", buf.len(), w.elem_count())))
     };
-    ACTIVE.with(|a| {
-        let mut active = a.borrow_mut();
-        let grads = active.as_mut().ok_or_else(|| candle_core::Error::Msg("parameter gradients lost during backward".into()))?;
+    {
+        let mut slot = sink.slot();
+        let grads = slot.as_mut().ok_or_else(lost)?;
         grads.bufs[i] = buf;
         grads.written[i] = result.is_ok();
-        Ok::<_, candle_core::Error>(())
-    })?;
+    }
     result.map(|()| true)
+}
+
+fn lost() -> candle_core::Error {
+    candle_core::Error::Msg("parameter gradients lost during backward".into())
 }
 
 /// A parameter stepped in the backward on one gradient cannot take another: none of the
@@ -148,15 +175,14 @@ fn met_twice() -> candle_core::Error {
 pub type MakePiece<'a> = dyn Fn(&mut [f32], Range<usize>, bool, usize) -> candle_core::Result<()> + Sync + 'a;
 
 /// For a fused op that makes `w`'s gradient (rows of `row_len` values) in pieces of rows, from
-/// `bounds[p]` to `bounds[p + 1]` (`blas::piece_bounds`): when a `ParamGrads` backward is running
-/// and `w` is one of its parameters, runs `make` on every piece (several at once on the
-/// learner's threads) and returns true; else returns false, as `write`. With an optimizer lent
-/// to the backward, each piece lands in a small buffer of this thread's and is stepped at once;
-/// without, it lands in the parameter's buffer.
-pub fn write_rows(w: &Tensor, row_len: usize, bounds: &[usize], make: &MakePiece) -> candle_core::Result<bool> {
-    let taken = ACTIVE.with(|a| {
-        let mut active = a.borrow_mut();
-        let grads = active.as_mut()?;
+/// `bounds[p]` to `bounds[p + 1]` (`blas::piece_bounds`): when the op's `sink` holds an
+/// optimizer's buffers and `w` is one of their parameters, runs `make` on every piece (several
+/// at once on the learner's threads) and returns true; else returns false, as `write`. With an
+/// optimizer lent to the backward, each piece lands in a small buffer of this thread's and is
+/// stepped at once; without, it lands in the parameter's buffer.
+pub fn write_rows(sink: Option<&GradSink>, w: &Tensor, row_len: usize, bounds: &[usize], make: &MakePiece) -> candle_core::Result<bool> {
+    let Some(sink) = sink else { return Ok(false) };
+    let taken = sink.slot().as_mut().and_then(|grads| {
         let i = grads.ids.iter().position(|id| *id == w.id())?;
         let record = grads.stepping.as_ref().is_some_and(|s| s.record);
         let lent = grads.stepping.as_mut().map(|s| (s.step.clone(), std::mem::take(&mut s.state[i]), s.targets.as_ref().and_then(|t| t.get(i).cloned())));
@@ -179,9 +205,9 @@ pub fn write_rows(w: &Tensor, row_len: usize, bounds: &[usize], make: &MakePiece
             None => Err(candle_core::Error::Msg(format!("parameter gradient buffer of {} values for a tensor of {n}", buf.len()))),
         }
     };
-    ACTIVE.with(|a| {
-        let mut active = a.borrow_mut();
-        let grads = active.as_mut().ok_or_else(|| candle_core::Error::Msg("parameter gradients lost during backward".into()))?;
+    {
+        let mut slot = sink.slot();
+        let grads = slot.as_mut().ok_or_else(lost)?;
         grads.bufs[i] = buf;
         let stepped = lent.is_some();
         if let (Some((_, state, _)), Some(s)) = (lent, grads.stepping.as_mut()) {
@@ -192,8 +218,7 @@ pub fn write_rows(w: &Tensor, row_len: usize, bounds: &[usize], make: &MakePiece
         if stepped && record {
             grads.written[i] |= result.is_ok();
         }
-        Ok::<_, candle_core::Error>(())
-    })?;
+    }
     result.map(|()| true)
 }
 
@@ -271,8 +296,8 @@ fn over_pieces<T: Send>(pieces: Vec<T>, bounds: &[usize], run: impl Fn(Range<usi
 }
 
 /// `write` for a gradient already computed.
-pub fn write_slice(w: &Tensor, g: &[f32]) -> candle_core::Result<bool> {
-    write(w, |dst, accumulate| {
+pub fn write_slice(sink: Option<&GradSink>, w: &Tensor, g: &[f32]) -> candle_core::Result<bool> {
+    write(sink, w, |dst, accumulate| {
         if accumulate {
             super::vector_loops::run(|| super::vector_loops::add_assign(dst, g));
         } else {
@@ -286,11 +311,17 @@ pub fn write_slice(w: &Tensor, g: &[f32]) -> candle_core::Result<bool> {
 mod tests {
     use super::*;
     use anyhow::Context;
+    use crate::learning::chain::{ChainOp, Layer};
     use crate::learning::dense::LinearOp;
     use candle_core::{Device, Var};
 
     fn ramp(n: usize, s: f32) -> Vec<f32> {
         (0..n).map(|i| ((i * 37 % 11) as f32 - 5.0) * s).collect()
+    }
+
+    /// One dense layer as the networks build it: a chain of one, with its parameters' sink.
+    fn dense(x: &Tensor, w: &Var, b: &Var, relu: bool, sink: &GradSink) -> candle_core::Result<Tensor> {
+        x.apply_op3(w.as_tensor(), b.as_tensor(), ChainOp::new(vec![Layer::Dense(LinearOp { relu, bf16: false })], Vec::new(), Some(sink.clone()))?)
     }
 
     /// Through the buffers, a fused layer's weights get the gradient candle's store gives them
@@ -304,13 +335,14 @@ mod tests {
         let b = Var::from_vec(ramp(5, 0.2), 5, dev)?;
         let op = LinearOp { relu: true, bf16: false };
         // Twice through the same layer: W and b are met twice.
-        let loss = |x: &Tensor| -> candle_core::Result<Tensor> {
-            let h = x.apply_op3(w.as_tensor(), b.as_tensor(), op)?;
-            (h.apply_op3(w.as_tensor(), b.as_tensor(), op)? * 0.5)?.sqr()?.sum_all()
+        let plain = {
+            let h = x.as_tensor().apply_op3(w.as_tensor(), b.as_tensor(), op)?;
+            (h.apply_op3(w.as_tensor(), b.as_tensor(), op)? * 0.5)?.sqr()?.sum_all()?.backward()?
         };
-        let plain = loss(x.as_tensor())?.backward()?;
+        let sink = GradSink::default();
+        let loss = (dense(&dense(x.as_tensor(), &w, &b, true, &sink)?, &w, &b, true, &sink)? * 0.5)?.sqr()?.sum_all()?;
         let mut grads = ParamGrads::new(&[w.clone(), b.clone()]);
-        let store = grads.backward(&loss(x.as_tensor())?)?;
+        let store = grads.backward(&sink, &loss)?;
         for (i, v) in [&w, &b].into_iter().enumerate() {
             let want = plain.get(v.as_tensor()).context("plain gradient")?.flatten_all()?.to_vec1::<f32>()?;
             assert_eq!(grads.get(i).context("buffer written")?, want.as_slice(), "parameter {i}");
@@ -318,30 +350,37 @@ mod tests {
         }
         let dx = |s: &GradStore| s.get(x.as_tensor()).map(|t| t.flatten_all().and_then(|t| t.to_vec1::<f32>()));
         assert_eq!(dx(&store).transpose()?, dx(&plain).transpose()?);
-        // Outside `backward` nothing is captured.
-        assert!(!write_slice(w.as_tensor(), &[0.0; 25])?);
+        // Outside `backward` the sink holds nothing, and an op without one never captures.
+        assert!(!write_slice(Some(&sink), w.as_tensor(), &[0.0; 25])?);
+        assert!(!write_slice(None, w.as_tensor(), &[0.0; 25])?);
         Ok(())
     }
 
-    /// A whole backward of other parameters run on this thread while a write is under way (as a
-    /// stolen update does while a product waits on the pool) lands in its own buffers and leaves
-    /// the outer one to finish its write.
+    /// A whole backward of other parameters run while a write is under way (as a stolen update
+    /// does while a product waits on the pool) lands in its own sink's buffers and leaves the
+    /// outer one to finish its write; a second backward into a sink already open is refused.
     #[test]
     fn a_backward_nested_in_a_write_keeps_both_apart() -> Result<()> {
         let dev = &Device::Cpu;
         let (outer_w, inner_w) = (Var::from_vec(vec![1.0f32; 4], (2, 2), dev)?, Var::from_vec(ramp(4, 0.3), (2, 2), dev)?);
         let b = Var::from_vec(vec![0.0f32; 2], 2, dev)?;
         let x = Tensor::from_vec(ramp(6, 0.5), (3, 2), dev)?;
-        let inner_loss = x.apply_op3(inner_w.as_tensor(), b.as_tensor(), LinearOp { relu: false, bf16: false })?.sum_all()?;
-        let want = inner_loss.backward()?.get(inner_w.as_tensor()).context("plain gradient")?.flatten_all()?.to_vec1::<f32>()?;
+        let inner_sink = GradSink::default();
+        let inner_loss = dense(&x, &inner_w, &b, false, &inner_sink)?.sum_all()?;
+        let want = x.apply_op3(inner_w.as_tensor(), b.as_tensor(), LinearOp { relu: false, bf16: false })?.sum_all()?.backward()?;
+        let want = want.get(inner_w.as_tensor()).context("plain gradient")?.flatten_all()?.to_vec1::<f32>()?;
         let mut inner = ParamGrads::new(std::slice::from_ref(&inner_w));
-        ACTIVE.with(|a| *a.borrow_mut() = Some(ParamGrads::new(std::slice::from_ref(&outer_w))));
-        let wrote = write(outer_w.as_tensor(), |dst, _| {
-            inner.backward(&inner_loss).map_err(|e| candle_core::Error::Msg(e.to_string()))?;
+        let outer_sink = GradSink::default();
+        *outer_sink.slot() = Some(ParamGrads::new(std::slice::from_ref(&outer_w)));
+        let mut again = ParamGrads::new(std::slice::from_ref(&outer_w));
+        let wrote = write(Some(&outer_sink), outer_w.as_tensor(), |dst, _| {
+            inner.backward(&inner_sink, &inner_loss).map_err(|e| candle_core::Error::Msg(e.to_string()))?;
+            let refused = again.backward(&outer_sink, &inner_loss).err().map(|e| e.to_string()).unwrap_or_default();
+            assert!(refused.contains("already running"), "{refused}");
             dst.fill(7.0);
             Ok(())
         })?;
-        let outer = ACTIVE.with(|a| a.borrow_mut().take()).context("outer buffers")?;
+        let outer = outer_sink.slot().take().context("outer buffers")?;
         assert!(wrote);
         assert_eq!(outer.get(0).context("outer written")?, [7.0; 4]);
         assert_eq!(inner.get(0).context("inner written")?, want.as_slice());

@@ -1,6 +1,7 @@
 //! Parameters as an ordered list of named tensors. Networks hold indices into such a list and take
 //! the tensors at call time, so one network definition serves the trained weights (`Var`s, with
 //! gradients), detached views of them, Polyak targets, and the frozen snapshots workers act with.
+use super::param_grads::GradSink;
 use anyhow::{Context, Result, bail};
 use candle_core::{DType, Device, Tensor, Var};
 use rand::Rng;
@@ -41,32 +42,76 @@ impl<'r> ParamBuilder<'r> {
 
     pub fn build(self) -> Result<ParamSet> {
         let vars = self.values.iter().map(Var::from_tensor).collect::<candle_core::Result<Vec<_>>>()?;
-        Ok(ParamSet { names: self.names, vars })
+        Ok(ParamSet { names: self.names, vars, sink: GradSink::default() })
     }
 }
 
-/// Trainable parameters.
+/// Trainable parameters, and the sink their fused layers' gradients go to while this set's
+/// optimizer runs a backward (`Adam::minimize` opens it; see `param_grads`).
 pub struct ParamSet {
     pub names: Vec<String>,
     pub vars: Vec<Var>,
+    pub sink: GradSink,
+}
+
+/// A network's parameter tensors as a forward reads them, in their set's order, with the sink
+/// the ops built from them write their weights' gradients to: live weights carry their set's,
+/// detached views, Polyak targets and snapshots none (their ops hand candle what they compute).
+#[derive(Debug, Clone, Default)]
+pub struct Weights {
+    tensors: Vec<Tensor>,
+    sink: Option<GradSink>,
+}
+
+impl Weights {
+    pub fn sink(&self) -> Option<&GradSink> {
+        self.sink.as_ref()
+    }
+}
+
+impl From<Vec<Tensor>> for Weights {
+    fn from(tensors: Vec<Tensor>) -> Self {
+        Self { tensors, sink: None }
+    }
+}
+
+impl<'a> IntoIterator for &'a Weights {
+    type Item = &'a Tensor;
+    type IntoIter = std::slice::Iter<'a, Tensor>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.tensors.iter()
+    }
+}
+
+impl std::ops::Deref for Weights {
+    type Target = [Tensor];
+    fn deref(&self) -> &[Tensor] {
+        &self.tensors
+    }
+}
+
+impl std::ops::DerefMut for Weights {
+    fn deref_mut(&mut self) -> &mut [Tensor] {
+        &mut self.tensors
+    }
 }
 
 impl ParamSet {
-    /// The live tensors: gradients flow into the vars.
-    pub fn live(&self) -> Vec<Tensor> {
-        self.vars.iter().map(|v| v.as_tensor().clone()).collect()
+    /// The live tensors: gradients flow into the vars (through the sink, for the fused layers).
+    pub fn live(&self) -> Weights {
+        Weights { tensors: self.vars.iter().map(|v| v.as_tensor().clone()).collect(), sink: Some(self.sink.clone()) }
     }
 
     /// The same storage without gradient tracking (a critic read by the actor loss).
-    pub fn detached(&self) -> Vec<Tensor> {
-        self.vars.iter().map(|v| v.as_detached_tensor()).collect()
+    pub fn detached(&self) -> Weights {
+        self.vars.iter().map(|v| v.as_detached_tensor()).collect::<Vec<_>>().into()
     }
 
     /// Deep copies outside the autograd graph: safe to hand to another thread while the learner
     /// keeps updating. (A copy of the var itself would be a graph node holding its source, and
     /// Polyak updates built on such nodes would chain every past target together.)
-    pub fn snapshot(&self) -> Result<Vec<Tensor>> {
-        Ok(self.vars.iter().map(|v| v.as_detached_tensor().copy()).collect::<candle_core::Result<_>>()?)
+    pub fn snapshot(&self) -> Result<Weights> {
+        Ok(self.vars.iter().map(|v| v.as_detached_tensor().copy()).collect::<candle_core::Result<Vec<_>>>()?.into())
     }
 
     pub fn count(&self) -> usize {

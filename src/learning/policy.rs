@@ -3,6 +3,7 @@
 //! DDPG add Gaussian noise to the deterministic action; evaluation is deterministic.
 use super::nets::ActorNet;
 use super::noise::normal_tensor;
+use super::params::Weights;
 use anyhow::Result;
 use candle_core::{Device, Tensor};
 use rand::Rng;
@@ -17,7 +18,7 @@ pub enum Explore {
 #[derive(Clone)]
 pub struct Policy {
     pub actor: ActorNet,
-    pub params: Vec<Tensor>,
+    pub params: Weights,
     /// The learner's update count when this snapshot was taken.
     pub version: u64,
 }
@@ -69,7 +70,7 @@ pub fn warmup_action(act_dim: usize, noise_std: f64, rng: &mut impl Rng) -> Vec<
 #[derive(Clone)]
 pub struct Critic {
     pub net: super::nets::CriticNet,
-    pub params: Vec<Tensor>,
+    pub params: Weights,
 }
 
 impl Critic {

@@ -5,7 +5,7 @@
 use super::agent::{Agent, UpdateStats};
 use super::buffer::Batch;
 use super::nets::{ActorNet, min_heads};
-use super::params::Polyak;
+use super::params::{Polyak, Weights};
 use anyhow::{Context, Result};
 use candle_core::{D, Tensor};
 
@@ -15,7 +15,7 @@ const TANH_EPS: f64 = 1e-6;
 /// A reparameterised sample of the squashed Gaussian: (a = tanh(u), log π(a)) with u = μ + σ·ε.
 /// log π(a) = Σ log N(u; μ, σ) − Σ log(1 − tanh(u)² + ε); (u − μ)/σ is ε itself, so the Gaussian
 /// term is −ε²/2 − log σ − log √(2π) per dimension.
-pub fn squashed_sample(actor: &ActorNet, p: &[Tensor], obs: &Tensor, eps: &Tensor) -> Result<(Tensor, Tensor)> {
+pub fn squashed_sample(actor: &ActorNet, p: &Weights, obs: &Tensor, eps: &Tensor) -> Result<(Tensor, Tensor)> {
     squashed_from_head(actor.forward(p, obs)?, eps)
 }
 

@@ -62,7 +62,7 @@ mod tests {
             let h1 = conv1.forward_slices(&x, &w1, &b1, b, 16)?;
             let h2 = conv2.forward_slices(&h1, &w2, &b2, b, 32)?;
             let f = dense.forward_slices(&h2, &wd.flatten_all()?.to_vec1::<f32>()?, &bd.to_vec1::<f32>()?, b, 800, 6)?;
-            let (dx, _, _) = dense.backward_slices(&h2, &wd, &bd, &f, &ramp(b * 6, 0.5), true)?;
+            let (dx, _, _) = dense.backward_slices(&h2, &wd, &bd, &f, &ramp(b * 6, 0.5), true, None)?;
             Ok(vec![h1, h2, f, dx.unwrap_or_default()])
         };
         let fresh = run()?;

@@ -7,6 +7,7 @@
 use super::policy_file::{save_net, json_tensor, tensor_json};
 use super::run_log::{EVAL, EvalRow, read_csv};
 use crate::learning::agent::Agent;
+use crate::learning::params::Weights;
 use anyhow::{Context, Result};
 use candle_core::Tensor;
 use serde::{Deserialize, Serialize};
@@ -41,8 +42,8 @@ pub struct BestRecord {
 #[derive(Default)]
 pub struct BestPolicy {
     pub record: Option<BestRecord>,
-    actor: Vec<Tensor>,
-    critic: Vec<Tensor>,
+    actor: Weights,
+    critic: Weights,
 }
 
 impl BestPolicy {
@@ -89,8 +90,8 @@ impl BestPolicy {
         let Some(record) = map.get("best.record") else { return Ok(Self::default()) };
         Ok(Self {
             record: Some(tensor_json(record)?),
-            actor: agent.actor_p.take_like(map, "best.")?,
-            critic: agent.critic_p.take_like(map, "best.")?,
+            actor: agent.actor_p.take_like(map, "best.")?.into(),
+            critic: agent.critic_p.take_like(map, "best.")?.into(),
         })
     }
 }

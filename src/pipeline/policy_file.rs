@@ -107,7 +107,7 @@ pub fn load_critic(critic: &Path, checkpoint: &Path, expected: &NetSpec) -> Resu
     if from_checkpoint {
         save_net(&fresh.names, &params, &spec, critic)?;
     }
-    Ok(Critic { net, params })
+    Ok(Critic { net, params: params.into() })
 }
 
 /// Loads a policy, checking that it was trained for the network `expected` describes.
@@ -119,5 +119,5 @@ pub fn load_policy(path: &Path, expected: &NetSpec) -> Result<Policy> {
     let actor = ActorNet::new(&mut pb, &spec, Precision::F32)?;
     let fresh = pb.build()?;
     let params = fresh.take_like(&map, "")?;
-    Ok(Policy { actor, params, version: 0 })
+    Ok(Policy { actor, params: params.into(), version: 0 })
 }
