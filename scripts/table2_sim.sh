@@ -7,6 +7,9 @@
 # levels.csv (success per source at multiples of its cited level) and levels.png drawn from it.
 #
 #   bash scripts/table2_sim.sh [RUN_DIR ...]   (default: results/runs/sac_epr_milk_k3)
+#   PREFIX=lab_workspace- bash scripts/table2_sim.sh results/sweeps/table1_lab/sac-epr-k3-milk-s0
+#     (results/table2/<PREFIX><run>/: a run of another preset beside a same-named one of the default)
+# Each run is thrown on its own config's task (a preset's workspace and execution errors stay on).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --quiet
@@ -30,7 +33,7 @@ for g in 0.001:0.75 0.004:3 0.008:6; do
   settings+=("grasp_${g%%:*}:$tmp/grasp_${g%%:*}.json")
 done
 for run in "${runs[@]}"; do
-  out=results/table2/$(basename "$run")
+  out=results/table2/${PREFIX:-}$(basename "$run")
   mkdir -p "$out"
   for s in "${settings[@]}"; do
     name=${s%%:*}; file=${s#*:}
