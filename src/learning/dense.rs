@@ -6,10 +6,10 @@
 //! With `bf16`, its three products read bf16 copies of their operands (f32 accumulation).
 //! The networks run it inside a `chain` (several layers as one node) through its passes on slices.
 use super::blas::{self, Operand, matmul_in};
-use super::tensor_storage::{candle_err, slice, with_data};
+use super::tensor_storage::{candle_err, with_data};
 use super::param_grads::{self, GradSink, LayerGrads};
 use super::{scratch, vector_loops};
-use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
+use candle_core::Tensor;
 
 #[derive(Debug, Clone, Copy)]
 pub struct LinearOp {
@@ -97,24 +97,33 @@ impl LinearOp {
     }
 }
 
-impl CustomOp3 for LinearOp {
-    fn name(&self) -> &'static str {
-        if self.relu { "linear_relu" } else { "linear" }
-    }
+/// The layer as a node of its own: the reference the tests compare it and the chain against. The
+/// networks build layers only inside chains (`chain.rs`), which carry their set's gradient sink.
+#[cfg(test)]
+mod node {
+    use super::LinearOp;
+    use crate::learning::tensor_storage::{slice, with_data};
+    use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
 
-    fn cpu_fwd(&self, xs: &CpuStorage, xl: &Layout, ws: &CpuStorage, wl: &Layout, bs: &CpuStorage, bl: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
-        let (&[rows, fan_in], &[w_in, fan_out]) = (xl.dims(), wl.dims()) else { candle_core::bail!("fused linear: x must be [B, in] and W [in, out]") };
-        if w_in != fan_in || bl.dims() != [fan_out] {
-            candle_core::bail!("fused linear: x {:?}, W {:?}, b {:?} do not fit", xl.dims(), wl.dims(), bl.dims());
+    impl CustomOp3 for LinearOp {
+        fn name(&self) -> &'static str {
+            if self.relu { "linear_relu" } else { "linear" }
         }
-        let y = self.forward_slices(slice(xs, xl, "x")?, slice(ws, wl, "W")?, slice(bs, bl, "b")?, rows, fan_in, fan_out)?;
-        Ok((CpuStorage::F32(y), Shape::from((rows, fan_out))))
-    }
 
-    fn bwd(&self, x: &Tensor, w: &Tensor, b: &Tensor, res: &Tensor, grad: &Tensor) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
-        let (dx, dw, db) = with_data(x, |xv| with_data(res, |y| with_data(grad, |g| self.backward_slices(xv, w, b, y, g, x.track_op(), None))))?;
-        let dx = dx.map(|dx| Tensor::from_vec(dx, x.dims(), x.device())).transpose()?;
-        Ok((dx, dw, db))
+        fn cpu_fwd(&self, xs: &CpuStorage, xl: &Layout, ws: &CpuStorage, wl: &Layout, bs: &CpuStorage, bl: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
+            let (&[rows, fan_in], &[w_in, fan_out]) = (xl.dims(), wl.dims()) else { candle_core::bail!("fused linear: x must be [B, in] and W [in, out]") };
+            if w_in != fan_in || bl.dims() != [fan_out] {
+                candle_core::bail!("fused linear: x {:?}, W {:?}, b {:?} do not fit", xl.dims(), wl.dims(), bl.dims());
+            }
+            let y = self.forward_slices(slice(xs, xl, "x")?, slice(ws, wl, "W")?, slice(bs, bl, "b")?, rows, fan_in, fan_out)?;
+            Ok((CpuStorage::F32(y), Shape::from((rows, fan_out))))
+        }
+
+        fn bwd(&self, x: &Tensor, w: &Tensor, b: &Tensor, res: &Tensor, grad: &Tensor) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
+            let (dx, dw, db) = with_data(x, |xv| with_data(res, |y| with_data(grad, |g| self.backward_slices(xv, w, b, y, g, x.track_op(), None))))?;
+            let dx = dx.map(|dx| Tensor::from_vec(dx, x.dims(), x.device())).transpose()?;
+            Ok((dx, dw, db))
+        }
     }
 }
 

@@ -3,8 +3,8 @@
 //! layer's activation: one layer of a `chain` (a hidden layer of an MLP with
 //! `learner.layer_norm`, between its dense product and its ReLU), with its own backward.
 use super::param_grads::{self, GradSink, LayerGrads};
-use super::tensor_storage::{slice, with_data};
-use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
+use super::tensor_storage::with_data;
+use candle_core::Tensor;
 
 pub const EPS: f32 = 1e-5;
 
@@ -98,24 +98,33 @@ impl LayerNormOp {
     }
 }
 
-impl CustomOp3 for LayerNormOp {
-    fn name(&self) -> &'static str {
-        if self.relu { "layer_norm_relu" } else { "layer_norm" }
-    }
+/// The layer as a node of its own: the reference the tests compare it and the chain against. The
+/// networks build layers only inside chains (`chain.rs`), which carry their set's gradient sink.
+#[cfg(test)]
+mod node {
+    use super::LayerNormOp;
+    use crate::learning::tensor_storage::{slice, with_data};
+    use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
 
-    fn cpu_fwd(&self, xs: &CpuStorage, xl: &Layout, gs: &CpuStorage, gl: &Layout, bs: &CpuStorage, bl: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
-        let &[rows, width] = xl.dims() else { candle_core::bail!("layer norm: x must be [B, features]") };
-        if gl.dims() != [width] || bl.dims() != [width] {
-            candle_core::bail!("layer norm: x {:?}, γ {:?}, β {:?} do not fit", xl.dims(), gl.dims(), bl.dims());
+    impl CustomOp3 for LayerNormOp {
+        fn name(&self) -> &'static str {
+            if self.relu { "layer_norm_relu" } else { "layer_norm" }
         }
-        let y = self.forward_slices(slice(xs, xl, "x")?, slice(gs, gl, "γ")?, slice(bs, bl, "β")?, rows)?;
-        Ok((CpuStorage::F32(y), Shape::from((rows, width))))
-    }
 
-    fn bwd(&self, x: &Tensor, gamma: &Tensor, beta: &Tensor, res: &Tensor, grad: &Tensor) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
-        let (dx, dg, db) = with_data(x, |xv| with_data(res, |y| with_data(grad, |g| self.backward_slices(xv, gamma, beta, y, g, x.track_op(), None))))?;
-        let dx = dx.map(|dx| Tensor::from_vec(dx, x.dims(), x.device())).transpose()?;
-        Ok((dx, dg, db))
+        fn cpu_fwd(&self, xs: &CpuStorage, xl: &Layout, gs: &CpuStorage, gl: &Layout, bs: &CpuStorage, bl: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
+            let &[rows, width] = xl.dims() else { candle_core::bail!("layer norm: x must be [B, features]") };
+            if gl.dims() != [width] || bl.dims() != [width] {
+                candle_core::bail!("layer norm: x {:?}, γ {:?}, β {:?} do not fit", xl.dims(), gl.dims(), bl.dims());
+            }
+            let y = self.forward_slices(slice(xs, xl, "x")?, slice(gs, gl, "γ")?, slice(bs, bl, "β")?, rows)?;
+            Ok((CpuStorage::F32(y), Shape::from((rows, width))))
+        }
+
+        fn bwd(&self, x: &Tensor, gamma: &Tensor, beta: &Tensor, res: &Tensor, grad: &Tensor) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
+            let (dx, dg, db) = with_data(x, |xv| with_data(res, |y| with_data(grad, |g| self.backward_slices(xv, gamma, beta, y, g, x.track_op(), None))))?;
+            let dx = dx.map(|dx| Tensor::from_vec(dx, x.dims(), x.device())).transpose()?;
+            Ok((dx, dg, db))
+        }
     }
 }
 

@@ -74,8 +74,13 @@ impl GradSink {
 }
 
 impl std::fmt::Debug for GradSink {
+    /// Never waits: a sink printed from inside a write (the slot locked) shows as busy.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(if self.slot().is_some() { "GradSink(open)" } else { "GradSink(closed)" })
+        f.write_str(match self.0.try_lock() {
+            Ok(slot) if slot.is_some() => "GradSink(open)",
+            Ok(_) => "GradSink(closed)",
+            Err(_) => "GradSink(busy)",
+        })
     }
 }
 
