@@ -108,6 +108,15 @@ pub struct SimConfig {
     /// False: the whole dual-arm model to the end of every throw, as every result made before
     /// the key existed (a sweep cell's hash leaves the key out while it is false).
     pub fast_path: bool,
+    /// On the fast path, the swing before the release steps at this many model timesteps a
+    /// step, back to one a step `SWING_FINE_LEAD` before the release (`task::throw`). 1 (the
+    /// default, left out of a written config) steps the swing as the full simulation does.
+    #[serde(skip_serializing_if = "is_one")]
+    pub swing_timestep_factor: u32,
+}
+
+fn is_one(v: &u32) -> bool {
+    *v == 1
 }
 
 /// The box of kernel parameters the action a in [-1, 1]^4 maps onto, as half-widths around the
@@ -230,6 +239,7 @@ impl Default for SimConfig {
             workspace_min: [-1.5, -2.5, -0.1],
             workspace_max: [4.0, 3.0, 5.0],
             fast_path: true,
+            swing_timestep_factor: 1,
         }
     }
 }
@@ -329,6 +339,9 @@ impl Config {
         }
         if !(self.sim.timestep > 0.0 && self.sim.timestep <= 0.01) {
             bail!("sim.timestep {} must be in (0, 0.01] s", self.sim.timestep);
+        }
+        if !(1..=4).contains(&self.sim.swing_timestep_factor) {
+            bail!("sim.swing_timestep_factor {} must be 1 to 4", self.sim.swing_timestep_factor);
         }
         let s = &self.scene;
         for (name, r) in [("basket_x", s.basket_x), ("basket_y", s.basket_y), ("region_x", s.region_x), ("region_y", s.region_y)] {

@@ -94,3 +94,27 @@ fn a_throw_that_comes_back_ends_as_the_full_simulation_ends_it() {
     }
     assert!(back >= 1, "no throw came back in 3000: the test checks nothing");
 }
+
+/// `sim.swing_timestep_factor` 2: the swing steps at twice the timestep, yet the object is let
+/// go at the same instant as in the full simulation (the last 20 ms before the release step at
+/// the model's timestep, on the same grid), in fewer full-model steps, and the model's own
+/// timestep is back after every throw.
+#[test]
+fn a_coarse_swing_releases_on_the_full_simulations_grid_and_restores_the_timestep() {
+    let (mut full, _) = envs();
+    let mut cfg = Config::default();
+    cfg.sim.swing_timestep_factor = 2;
+    let mut coarse = ThrowEnv::new(&cfg).unwrap();
+    let mut rng = common::rng(14);
+    for i in 0..8u64 {
+        let a = common::random_action(&mut rng);
+        full.reset(7000 + i, ObjectKind::Milk, 0).unwrap();
+        coarse.reset(7000 + i, ObjectKind::Milk, 0).unwrap();
+        let (x, y) = (full.step(&a, false).unwrap(), coarse.step(&a, false).unwrap());
+        assert_eq!(x.release.t, y.release.t, "throw {i}: released at another instant");
+        let moved: f64 = (0..3).map(|k| (x.release.pos[k] - y.release.pos[k]).powi(2)).sum::<f64>().sqrt();
+        assert!(moved < 0.01, "throw {i}: released {moved} m from the full simulation's release point");
+        assert!(y.full_steps + 60 < x.full_steps, "throw {i}: {} full-model steps against {}", y.full_steps, x.full_steps);
+        assert_eq!(coarse.sim(ObjectKind::Milk).unwrap().timestep(), cfg.sim.timestep, "throw {i} left its coarse timestep behind");
+    }
+}

@@ -24,6 +24,9 @@ pub fn compare_timesteps(cfg: &Config, reference_timestep: f64, throws: usize, s
     let mut fast = ThrowEnv::new(cfg)?;
     let mut ref_cfg = cfg.clone();
     ref_cfg.sim.timestep = reference_timestep;
+    // The reference is the full simulation throughout, however the checked config steps.
+    ref_cfg.sim.fast_path = false;
+    ref_cfg.sim.swing_timestep_factor = 1;
     let mut reference = ThrowEnv::new(&ref_cfg)?;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let (mut agree, mut diffs) = (0usize, Vec::with_capacity(throws));

@@ -49,6 +49,11 @@ impl SceneModel {
         self.data.model().opt().timestep
     }
 
+    pub fn set_timestep(&mut self, dt: f64) {
+        // SAFETY: `opt.timestep` is a plain option read by the next step.
+        unsafe { self.data.model_mut() }.opt_mut().timestep = dt;
+    }
+
     pub fn time(&self) -> f64 {
         self.data.time()
     }

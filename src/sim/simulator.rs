@@ -74,6 +74,11 @@ impl Simulator {
         self.scene.time()
     }
 
+    /// Sets the timestep of the steps that follow (s).
+    pub fn set_timestep(&mut self, dt: f64) {
+        self.scene.set_timestep(dt);
+    }
+
     /// Clears all state (including solver warm starts) so episodes are independent and reproducible.
     pub fn reset(&mut self) {
         self.scene.reset();

@@ -18,6 +18,10 @@ use crate::sim::{ContactFlags, GraspOffset, Obb, ObjectSim, ObjectVariant, Simul
 const TRACE_DT: f64 = 0.01;
 /// A follow-through not certified clear of the obstacles is tried again after this many steps.
 const RECERTIFY_STEPS: usize = 25;
+/// A coarse swing (`sim.swing_timestep_factor`) goes back to the model's timestep this long
+/// before the release (s), so the release itself and the servos' last approach to it step as in
+/// the full simulation.
+const SWING_FINE_LEAD: f64 = 0.02;
 
 /// What a throw is: its scene, where and how the object is held, the object as thrown.
 pub struct ThrowSetup<'a> {
@@ -149,7 +153,8 @@ pub fn run_throw(sim: &mut Simulator, mut fast: Option<&mut FastPath>, kernel: &
     let d_g_start = scene.basket_distance(setup.object_start);
 
     let dt = sim.timestep();
-    let max_step = MAX_JOINT_SPEED * dt;
+    let coarse_dt = cfg.swing_timestep_factor as f64 * dt;
+    let coarse_until = p.release_time + setup.release_delay - SWING_FINE_LEAD;
     let mut tally = Tally {
         release: None,
         landing: None,
@@ -179,6 +184,12 @@ pub fn run_throw(sim: &mut Simulator, mut fast: Option<&mut FastPath>, kernel: &
         // still matter.
         loop {
             let t = sim.time();
+            // On the fast path the swing may step coarser until shortly before the release.
+            let h = if fast.is_some() && tally.release.is_none() && coarse_dt > dt && t + coarse_dt <= coarse_until { coarse_dt } else { dt };
+            if h != sim.timestep() {
+                sim.set_timestep(h);
+            }
+            let max_step = MAX_JOINT_SPEED * h;
             let (q, qd) = kernel.setpoint(p, t);
             // MuJoCo does not enforce joint speed limits: rate-limit the setpoints.
             for k in 0..6 {
@@ -281,6 +292,8 @@ pub fn run_throw(sim: &mut Simulator, mut fast: Option<&mut FastPath>, kernel: &
             }
         }
     }
+    // A throw that ended during a coarse swing leaves the model's own timestep behind it.
+    sim.set_timestep(dt);
     let (final_pos, sim_time, warnings) = match (handoff_t, fast.as_deref()) {
         (Some(_), Some(f)) => (f.object_sim.object_pos(), f.object_sim.time(), f.object_sim.warning_count()),
         _ => (sim.object_pos(), sim.time(), sim.warning_count()),
