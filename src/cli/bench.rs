@@ -131,7 +131,6 @@ pub enum What {
         #[arg(long)]
         json: bool,
     },
-    /// Physics fidelity of the configured timestep against a finer reference.
     /// The fast path against the full simulation: the same seeded (scene, action) pairs both ways, per object and obstacle count; verdicts, final positions and every disagreement
     FastPath {
         #[arg(long, default_value_t = 2000)]
@@ -146,9 +145,14 @@ pub enum What {
         seed: u64,
         #[arg(long, default_value_t = 1)]
         workers: usize,
+        /// Instead, the full simulation against itself at a timestep scaled by 1 + NUDGE (e.g.
+        /// 1e-9): the floor of final-position differences any change to a throw's arithmetic meets
+        #[arg(long)]
+        nudge: Option<f64>,
         #[arg(long)]
         json: bool,
     },
+    /// Physics fidelity of the configured timestep against a finer reference.
     Fidelity {
         /// Timestep to check (s); defaults to the config's.
         #[arg(long)]
@@ -297,7 +301,7 @@ pub fn run(cfg: Config, what: What) -> Result<()> {
             }
             Ok(())
         }
-        What::FastPath { pairs, objects, obstacles, seed, workers, json } => {
+        What::FastPath { pairs, objects, obstacles, seed, workers, nudge, json } => {
             if pairs == 0 {
                 bail!("--pairs must be at least 1");
             }
@@ -306,7 +310,13 @@ pub fn run(cfg: Config, what: What) -> Result<()> {
                 .split(',')
                 .map(|c| c.trim().parse::<usize>().map_err(|_| anyhow::anyhow!("--obstacles: '{c}' is not a count")))
                 .collect::<Result<Vec<_>>>()?;
-            let cells = crate::experiments::fast_path_check::compare(&cfg, &objects, &counts, pairs, seed, workers)?;
+            use crate::experiments::fast_path_check::{compare, fast_against_full, full_against_nudged};
+            let sides = match nudge {
+                None => fast_against_full(&cfg),
+                Some(n) if n > 0.0 && n <= 1e-3 => full_against_nudged(&cfg, n),
+                Some(n) => bail!("--nudge {n} must be in (0, 1e-3]: a difference far below the physics"),
+            };
+            let cells = compare(&sides, &objects, &counts, pairs, seed, workers)?;
             if json {
                 print_json(&cells)
             } else {

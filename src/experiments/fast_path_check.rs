@@ -66,19 +66,36 @@ pub struct FastPathCell {
     pub disagreements: Vec<Disagreement>,
 }
 
+/// The two sides `compare` throws: the full simulation of `cfg`, and `cfg` on the fast path.
+pub fn fast_against_full(cfg: &Config) -> (Config, Config) {
+    let mut full = cfg.clone();
+    full.sim.fast_path = false;
+    full.sim.swing_timestep_factor = 1;
+    let mut fast = cfg.clone();
+    fast.sim.fast_path = true;
+    (full, fast)
+}
+
+/// The full simulation against itself with the timestep scaled by 1 + `nudge`: a difference
+/// far below anything physical, so what it leaves in the final positions is the floor that any
+/// change to a throw's arithmetic meets (bounces and rolling amplify the smallest difference).
+pub fn full_against_nudged(cfg: &Config, nudge: f64) -> (Config, Config) {
+    let (full, _) = fast_against_full(cfg);
+    let mut nudged = full.clone();
+    nudged.sim.timestep *= 1.0 + nudge;
+    (full, nudged)
+}
+
 /// `pairs` seeded pairs for each object and count, on `workers` threads (each pair's scene and
-/// action follow from `seed`, the object, the count and its index alone).
-pub fn compare(cfg: &Config, objects: &[ObjectKind], counts: &[usize], pairs: usize, seed: u64, workers: usize) -> Result<Vec<FastPathCell>> {
-    let mut full_cfg = cfg.clone();
-    full_cfg.sim.fast_path = false;
-    let mut fast_cfg = cfg.clone();
-    fast_cfg.sim.fast_path = true;
+/// action follow from `seed`, the object, the count and its index alone), thrown with
+/// `full_cfg` and with `fast_cfg` (`fast_against_full`, `full_against_nudged`).
+pub fn compare((full_cfg, fast_cfg): &(Config, Config), objects: &[ObjectKind], counts: &[usize], pairs: usize, seed: u64, workers: usize) -> Result<Vec<FastPathCell>> {
     let mut cells = Vec::new();
     for &object in objects {
         for &count in counts {
             let workers = workers.max(1);
             let per = on_workers(workers, |w| -> Result<Vec<Pair>> {
-                let (mut full, mut fast) = (ThrowEnv::new(&full_cfg)?, ThrowEnv::new(&fast_cfg)?);
+                let (mut full, mut fast) = (ThrowEnv::new(full_cfg)?, ThrowEnv::new(fast_cfg)?);
                 let mut out = Vec::new();
                 for i in (w..pairs).step_by(workers) {
                     let scene_seed = seed ^ ((object.index() as u64) << 40) ^ ((count as u64) << 32) ^ i as u64;
