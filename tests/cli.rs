@@ -72,6 +72,13 @@ fn bad_input_gets_one_line_errors() {
     assert_fails_naming(&["episode", "--action", "0,0"], "4 comma-separated");
     assert_fails_naming(&["episode", "--seed", "-1"], "unexpected argument '-1'");
     assert_fails_naming(&["throw"], "unrecognized subcommand 'throw'");
+    assert_fails_naming(&["report", "presets"], "not provided: --out");
+    assert_fails_naming(&["report", "presets", "--out", "/tmp/p.md", "--left-grid", "a.csv"], "--right-grid");
+    assert_fails_naming(&["bench", "fast-path", "--nudge", "0.5"], "--nudge 0.5 must be in (0, 1e-3]");
+
+    let bad_factor = tmp("bad_factor.json");
+    std::fs::write(&bad_factor, r#"{"sim": {"swing_timestep_factor": 0}}"#).unwrap();
+    assert_fails_naming(&["--config", bad_factor.to_str().unwrap(), "episode"], "swing_timestep_factor 0 must be 1 to 4");
 
     let missing_demo = tmp("missing_demo.json");
     std::fs::write(&missing_demo, r#"{"demo_file": "configs/demos/nope.csv"}"#).unwrap();

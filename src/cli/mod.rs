@@ -104,10 +104,16 @@ pub fn error_line(err: &anyhow::Error) -> String {
     out.lines().map(str::trim).filter(|l| !l.is_empty()).collect::<Vec<_>>().join("; ")
 }
 
-/// clap's own message is its first line; the usage block after it is left out.
+/// clap's own message is its first line with the indented lines that finish it (the missing
+/// arguments' names); the usage block after it is left out.
 fn one_line(e: &clap::Error) -> anyhow::Error {
     let text = e.to_string();
-    let first = text.lines().next().unwrap_or("invalid arguments").trim_start_matches("error: ");
+    let mut lines = text.lines();
+    let mut first = lines.next().unwrap_or("invalid arguments").trim_start_matches("error: ").to_string();
+    for l in lines.take_while(|l| l.starts_with(char::is_whitespace) && !l.trim().is_empty()) {
+        first.push(' ');
+        first.push_str(l.trim());
+    }
     anyhow::anyhow!("{first} (see --help)")
 }
 

@@ -85,6 +85,12 @@ pub enum What {
         /// The markdown file to write.
         #[arg(long)]
         out: PathBuf,
+        /// With --right-grid: the presets' grid-ablation sweeps (their `sweep collect` CSVs),
+        /// side by side in a second file beside OUT (OUT with `_grid` before its extension).
+        #[arg(long, requires = "right_grid")]
+        left_grid: Option<PathBuf>,
+        #[arg(long, requires = "left_grid")]
+        right_grid: Option<PathBuf>,
     },
     /// The saturation diagnosis (diagnosis.md, diagnosis.csv) from short runs laid out as
     /// RUNS/<variant>/<algo>-s<seed>/ and SB3's checks as SB3/<variant>/<algo>-s<seed>.jsonl.
@@ -243,7 +249,7 @@ pub fn run(_cfg: Config, what: What) -> Result<()> {
             }
             say!("claims.md: {}", out.display())
         }
-        What::Presets { left, left_check, left_name, right, right_check, right_name, out } => {
+        What::Presets { left, left_check, left_name, right, right_check, right_name, out, left_grid, right_grid } => {
             use crate::experiments::presets::{Preset, markdown, read_task_check};
             let load = |name: String, csv: &PathBuf, check: &PathBuf| -> Result<Preset> { Ok(Preset { name, rows: table1::read_collected(csv)?, check: read_task_check(check)? }) };
             let (l, r) = (load(left_name, &left, &left_check)?, load(right_name, &right, &right_check)?);
@@ -261,6 +267,15 @@ pub fn run(_cfg: Config, what: What) -> Result<()> {
                 ),
             );
             crate::pipeline::atomic_file::replace_atomically(&out, |tmp| Ok(std::fs::write(tmp, &md)?))?;
+            if let (Some(lg), Some(rg)) = (&left_grid, &right_grid) {
+                use crate::experiments::grid_ablation::read_collected;
+                let (lrows, rrows) = (read_collected(lg)?, read_collected(rg)?);
+                let mut gmd = crate::experiments::presets::grid_markdown((&l.name, &lrows), (&r.name, &rrows));
+                gmd.push_str(&format!("\nMade by `safethrow report presets ... --left-grid {} --right-grid {}` at commit {}.\n", lg.display(), rg.display(), crate::experiments::sweep::source_commit()));
+                let grid_out = out.with_file_name(format!("{}_grid.md", out.file_stem().and_then(|s| s.to_str()).unwrap_or("presets")));
+                crate::pipeline::atomic_file::replace_atomically(&grid_out, |tmp| Ok(std::fs::write(tmp, &gmd)?))?;
+                say!("both presets' grid ablations side by side in {}", grid_out.display())?;
+            }
             say!("both presets side by side in {}", out.display())
         }
         What::Levels { csv, out, title } => {

@@ -2,6 +2,7 @@
 //! allows per obstacle count (a random action, the demonstration kernel, the oracle's solvable
 //! share and the noise ceiling, from `safethrow task-check` on the same pilot scenes), so a reader
 //! sees how far each preset's learners sit from its own floor and ceiling.
+use super::grid_ablation::CollectedRow as GridRow;
 use super::table1::{self, ALGORITHMS, COUNTS, CollectedRow, OBJECTS, REPRS, Spread};
 use anyhow::{Context, Result, ensure};
 use serde::Deserialize;
@@ -99,6 +100,42 @@ pub fn markdown(left: &Preset, right: &Preset) -> String {
     s
 }
 
+/// (grid, object, obstacle count) of a preset's PFR rows.
+type GridKey<'a> = (usize, &'a str, usize);
+
+/// A grid-ablation CSV's test successes per (grid, object, count), one per seed.
+fn by_grid(rows: &[GridRow]) -> BTreeMap<GridKey<'_>, Vec<f64>> {
+    let mut m: BTreeMap<GridKey<'_>, Vec<f64>> = BTreeMap::new();
+    for r in rows.iter().filter(|r| r.representation == "pfr") {
+        m.entry((r.grid.unwrap_or(0), r.object.as_str(), r.obstacles)).or_default().push(r.success_rate);
+    }
+    m
+}
+
+/// The grid ablations of two presets side by side: per object, one row per grid, columns the
+/// obstacle counts, each entry "left · right" as the mean test success over seeds [min–max].
+pub fn grid_markdown((left_name, left): (&str, &[GridRow]), (right_name, right): (&str, &[GridRow])) -> String {
+    let (a, b) = (by_grid(left), by_grid(right));
+    let grids: std::collections::BTreeSet<usize> = a.keys().chain(b.keys()).map(|k| k.0).collect();
+    let of = |m: &BTreeMap<GridKey, Vec<f64>>, k: GridKey| {
+        m.get(&k).map(|v| Spread { mean: v.iter().sum::<f64>() / v.len() as f64, min: v.iter().copied().fold(f64::INFINITY, f64::min), max: v.iter().copied().fold(f64::NEG_INFINITY, f64::max), seeds: v.len() })
+    };
+    let mut s = String::new();
+    let _ = writeln!(s, "# The grid ablation on two task presets: {left_name} · {right_name}\n");
+    let _ = writeln!(s, "Each entry: SAC-PFR's mean test success over seeds [min–max] at that grid, {left_name} first, {right_name} after the dot; — where no cell is done.\n");
+    for object in OBJECTS {
+        let _ = writeln!(s, "## {object}\n");
+        let _ = writeln!(s, "| grid | {} |", COUNTS.map(|k| format!("{k} obstacles")).join(" | "));
+        let _ = writeln!(s, "| --- |{}", " --- |".repeat(COUNTS.len()));
+        for &g in &grids {
+            let cells = COUNTS.map(|k| format!("{} · {}", spread(of(&a, (g, object, k))), spread(of(&b, (g, object, k)))));
+            let _ = writeln!(s, "| {g}×{g} | {} |", cells.join(" | "));
+        }
+        let _ = writeln!(s);
+    }
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -134,5 +171,36 @@ mod tests {
         let noise: Vec<String> = line("| *noise ceiling*").split('|').map(|c| c.trim().to_string()).collect();
         assert_eq!(noise[4], "0.990 · 0.810");
         assert!(md.contains("easy 1 of 96, hard 1 of 96"), "{md}");
+    }
+
+    fn grid_row(grid: usize, obstacles: usize, seed: u64, success: f64) -> GridRow {
+        GridRow {
+            algorithm: "sac".into(),
+            representation: "pfr".into(),
+            grid: Some(grid),
+            object: "milk".into(),
+            obstacles,
+            seed,
+            steps: 1000,
+            success_rate: success,
+            ci95_lo: 0.0,
+            ci95_hi: 1.0,
+            train_wall_s: 1.0,
+            steps_to_90pct_of_final: None,
+        }
+    }
+
+    /// Each preset's grids in its own half, seeds pooled per grid and count, a grid only one
+    /// preset has shown with a dash on the other side.
+    #[test]
+    fn the_grid_ablations_stand_side_by_side_per_grid() {
+        let left = [grid_row(10, 3, 0, 0.9), grid_row(10, 3, 1, 0.8), grid_row(15, 3, 0, 0.95)];
+        let right = [grid_row(15, 3, 0, 0.7), grid_row(20, 3, 0, 0.75)];
+        let md = grid_markdown(("easy", &left), ("hard", &right));
+        let row = |g: &str| -> Vec<String> { md.lines().find(|l| l.starts_with(&format!("| {g} "))).unwrap_or_else(|| panic!("no row {g} in\n{md}")).split('|').map(|c| c.trim().to_string()).collect() };
+        assert_eq!(row("10×10")[4], "0.85 [0.80–0.90] · —", "{md}");
+        assert_eq!(row("15×15")[4], "0.95 (1 seed) · 0.70 (1 seed)", "{md}");
+        assert_eq!(row("20×20")[4], "— · 0.75 (1 seed)", "{md}");
+        assert_eq!(row("15×15")[2], "— · —", "no cell at 0 obstacles");
     }
 }
