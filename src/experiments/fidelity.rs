@@ -22,11 +22,9 @@ pub struct FidelityReport {
 
 pub fn compare_timesteps(cfg: &Config, reference_timestep: f64, throws: usize, seed: u64) -> Result<FidelityReport> {
     let mut fast = ThrowEnv::new(cfg)?;
-    let mut ref_cfg = cfg.clone();
-    ref_cfg.sim.timestep = reference_timestep;
     // The reference is the full simulation throughout, however the checked config steps.
-    ref_cfg.sim.fast_path = false;
-    ref_cfg.sim.swing_timestep_factor = 1;
+    let (mut ref_cfg, _) = super::fast_path_check::fast_against_full(cfg);
+    ref_cfg.sim.timestep = reference_timestep;
     let mut reference = ThrowEnv::new(&ref_cfg)?;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let (mut agree, mut diffs) = (0usize, Vec::with_capacity(throws));

@@ -117,9 +117,7 @@ fn by_grid(rows: &[GridRow]) -> BTreeMap<GridKey<'_>, Vec<f64>> {
 pub fn grid_markdown((left_name, left): (&str, &[GridRow]), (right_name, right): (&str, &[GridRow])) -> String {
     let (a, b) = (by_grid(left), by_grid(right));
     let grids: std::collections::BTreeSet<usize> = a.keys().chain(b.keys()).map(|k| k.0).collect();
-    let of = |m: &BTreeMap<GridKey, Vec<f64>>, k: GridKey| {
-        m.get(&k).map(|v| Spread { mean: v.iter().sum::<f64>() / v.len() as f64, min: v.iter().copied().fold(f64::INFINITY, f64::min), max: v.iter().copied().fold(f64::NEG_INFINITY, f64::max), seeds: v.len() })
-    };
+    let of = |m: &BTreeMap<GridKey, Vec<f64>>, k: GridKey| m.get(&k).map(|v| Spread::of(v));
     let mut s = String::new();
     let _ = writeln!(s, "# The grid ablation on two task presets: {left_name} · {right_name}\n");
     let _ = writeln!(s, "Each entry: SAC-PFR's mean test success over seeds [min–max] at that grid, {left_name} first, {right_name} after the dot; — where no cell is done.\n");

@@ -47,6 +47,18 @@ pub struct Spread {
     pub seeds: usize,
 }
 
+impl Spread {
+    /// Mean, smallest and largest of one value per seed (at least one).
+    pub fn of(values: &[f64]) -> Self {
+        Spread {
+            mean: values.iter().sum::<f64>() / values.len() as f64,
+            min: values.iter().copied().fold(f64::INFINITY, f64::min),
+            max: values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            seeds: values.len(),
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Entry {
     pub algorithm: &'static str,
@@ -122,12 +134,7 @@ pub fn build(rows: &[CollectedRow], paper: &BTreeMap<(String, usize, String, Str
             for object in OBJECTS {
                 for representation in REPRS {
                     let key = (algorithm.to_string(), obstacles, object.to_string(), representation.to_string());
-                    let ours = by_key.get(&key).map(|v| Spread {
-                        mean: v.iter().sum::<f64>() / v.len() as f64,
-                        min: v.iter().cloned().fold(f64::INFINITY, f64::min),
-                        max: v.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
-                        seeds: v.len(),
-                    });
+                    let ours = by_key.get(&key).map(|v| Spread::of(v));
                     entries.push(Entry { algorithm, obstacles, object, representation, ours, paper: paper.get(&key).copied() });
                 }
             }
