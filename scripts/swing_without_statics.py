@@ -6,7 +6,10 @@ Steps throw_milk.xml and a copy without the right arm, the table and the basket 
 --no-obstacles, without the obstacle slots) through the same 0.6 s swing of the throwing arm with
 the object welded in the hand, then compares qpos and qvel exactly and times mj_step in
 mujoco.rollout (best of 7 rounds of 2000 steps). No contact occurs on this swing; a throw whose
-arm or held object can reach a removed body would have to stay in the full model.
+arm or held object can reach a removed body would have to stay in the full model. It also times
+both models with contact detection switched off (mjDSBL_CONTACT), which changes nothing on a
+swing where detection finds no contact: the cheapest a bit-exact swing step can be without
+changing MuJoCo itself, the bound on both levers together.
 
     pip install mujoco==3.17.0 && python scripts/swing_without_statics.py [--no-obstacles]
 """
@@ -81,6 +84,11 @@ def main():
     print(f"300 swing steps, {contacts} contacts: qpos and qvel {'identical, bit for bit' if same else 'DIFFER'} (max |dq| {np.abs(a.qpos - b.qpos).max():.3g})")
     full, lean = step_cost(mf, a), step_cost(mr, b)
     print(f"mj_step: {full:.2f} us full model, {lean:.2f} us without them ({lean / full:.2f})")
+    for m in (mf, mr):
+        m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    full_nc, lean_nc = step_cost(mf, a), step_cost(mr, b)
+    print(f"mj_step without contact detection: {full_nc:.2f} us full model ({full_nc / full:.2f}), "
+          f"{lean_nc:.2f} us without them ({lean_nc / full:.2f} of the full model's step)")
 
 
 if __name__ == "__main__":

@@ -113,6 +113,15 @@ pub struct SimConfig {
     /// default, left out of a written config) steps the swing as the full simulation does.
     #[serde(skip_serializing_if = "is_one")]
     pub swing_timestep_factor: u32,
+    /// On the fast path, the full model's steps skip contact detection where it provably finds
+    /// nothing (`sim::ContactGate`): the same physics bit for bit, cheaper. True (the default)
+    /// is left out of a written config, so no cell's hash moves; false only to measure it.
+    #[serde(skip_serializing_if = "is_true")]
+    pub contact_gate: bool,
+}
+
+fn is_true(v: &bool) -> bool {
+    *v
 }
 
 fn is_one(v: &u32) -> bool {
@@ -240,6 +249,7 @@ impl Default for SimConfig {
             workspace_max: [4.0, 3.0, 5.0],
             fast_path: true,
             swing_timestep_factor: 1,
+            contact_gate: true,
         }
     }
 }

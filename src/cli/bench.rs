@@ -223,8 +223,8 @@ pub fn run(cfg: Config, what: What) -> Result<()> {
                 )?;
                 if r.fast_path {
                     say!(
-                        "fast path: {:.0} steps per throw in the full model, {:.3} of throws went on with the object alone, {:.3} came back",
-                        r.mean_full_steps_per_throw, r.handoff_rate, r.fallback_rate
+                        "fast path: {:.0} steps per throw in the full model ({:.0} of them without contact detection), {:.3} of throws went on with the object alone, {:.3} came back",
+                        r.mean_full_steps_per_throw, r.mean_skipped_detections_per_throw, r.handoff_rate, r.fallback_rate
                     )?;
                 } else {
                     say!("full simulation (sim.fast_path false)")?;

@@ -32,6 +32,8 @@ pub struct EnvBench {
     /// model (the commanded arm neared the object).
     pub fast_path: bool,
     pub mean_full_steps_per_throw: f64,
+    /// Of those, the steps that skipped contact detection (`sim.contact_gate`).
+    pub mean_skipped_detections_per_throw: f64,
     pub handoff_rate: f64,
     pub fallback_rate: f64,
 }
@@ -45,6 +47,7 @@ struct Tally {
     hand_contacts: usize,
     invalid: usize,
     full_steps: usize,
+    skipped_detections: usize,
     handoffs: usize,
     fallbacks: usize,
     seconds: f64,
@@ -111,6 +114,7 @@ pub fn bench_env(cfg: &Config, workers: usize, workload: Workload<'_>, object: O
             t.hand_contacts += (o.arm_contact_after_release > 0.0) as usize;
             t.invalid += !o.valid as usize;
             t.full_steps += o.full_steps;
+            t.skipped_detections += o.skipped_detections;
             t.handoffs += o.handoff_t.is_some() as usize;
             t.fallbacks += o.fell_back as usize;
         }
@@ -138,6 +142,7 @@ pub fn bench_env(cfg: &Config, workers: usize, workload: Workload<'_>, object: O
         invalid: sum(|t| t.invalid),
         fast_path: cfg.sim.fast_path,
         mean_full_steps_per_throw: rate(sum(|t| t.full_steps)),
+        mean_skipped_detections_per_throw: rate(sum(|t| t.skipped_detections)),
         handoff_rate: rate(sum(|t| t.handoffs)),
         fallback_rate: rate(sum(|t| t.fallbacks)),
     })

@@ -52,18 +52,25 @@ impl Obb {
     /// test (their 6 face normals and 9 edge crossings): then no point of one comes within
     /// `gap` of the other. False may also mean "apart, but not along one of these axes".
     pub fn apart(&self, other: &Obb, gap: f64) -> bool {
+        self.separation(other) > gap
+    }
+
+    /// The widest gap between the boxes along an axis of the separating-axis test: a lower
+    /// bound on their distance when positive (negative: no such axis separates them).
+    pub fn separation(&self, other: &Obb) -> f64 {
         let d = [other.centre[0] - self.centre[0], other.centre[1] - self.centre[1], other.centre[2] - self.centre[2]];
         let reach = |b: &Obb, axis: &[f64; 3]| (0..3).map(|k| b.half[k] * dot(&b.axes[k], axis).abs()).sum::<f64>();
-        let separates = |axis: [f64; 3]| {
+        let gap_along = |axis: [f64; 3]| {
             let n = dot(&axis, &axis).sqrt();
             if n < 1e-9 {
-                return false; // parallel edges: the face normals decide
+                return f64::NEG_INFINITY; // parallel edges: the face normals decide
             }
             let axis = axis.map(|x| x / n);
-            dot(&d, &axis).abs() > reach(self, &axis) + reach(other, &axis) + gap
+            dot(&d, &axis).abs() - reach(self, &axis) - reach(other, &axis)
         };
-        self.axes.iter().chain(other.axes.iter()).any(|a| separates(*a))
-            || self.axes.iter().any(|a| other.axes.iter().any(|b| separates(cross(a, b))))
+        let faces = self.axes.iter().chain(other.axes.iter()).map(|a| gap_along(*a));
+        let edges = self.axes.iter().flat_map(|a| other.axes.iter().map(move |b| cross(a, b))).map(gap_along);
+        faces.chain(edges).fold(f64::NEG_INFINITY, f64::max)
     }
 }
 

@@ -3,6 +3,8 @@
 //! basket and obstacles, step, read contacts), and a second model of the object and the static
 //! scene alone that a throw may go on in once the arm no longer matters (`ObjectSim`). It knows
 //! nothing of kernels, rewards or learners.
+mod chain_kinematics;
+mod contact_gate;
 mod geometry;
 mod ids;
 pub mod log;
@@ -11,6 +13,7 @@ mod object_variant;
 mod scene_model;
 mod simulator;
 
+pub use contact_gate::ContactGate;
 pub use geometry::{Aabb, Obb, Sphere};
 pub use ids::{GeomKind, SceneIds, WorldIds, ARM_JOINTS, OBSTACLE_SLOTS};
 pub use object_sim::ObjectSim;

@@ -11,7 +11,6 @@ use super::object_variant::ObjectVariant;
 use super::scene_model::{ContactFlags, SceneModel};
 use super::simulator::widen_basket;
 use anyhow::{Context, Result, bail};
-use mujoco_rs::mujoco_c::mjtDisableBit;
 use mujoco_rs::prelude::*;
 use std::path::Path;
 
@@ -114,10 +113,7 @@ impl ObjectSim {
     pub fn step(&mut self) {
         let detect = self.may_touch();
         self.detected_steps += detect as usize;
-        // SAFETY: `disableflags` is a plain option read by the next step.
-        let opt = unsafe { self.scene.data.model_mut() }.opt_mut();
-        let bit = mjtDisableBit::mjDSBL_CONTACT as i32;
-        opt.disableflags = if detect { opt.disableflags & !bit } else { opt.disableflags | bit };
+        self.scene.set_contact_detection(detect);
         self.scene.step();
     }
 

@@ -5,6 +5,7 @@ use super::geometry::Obb;
 use super::ids::{GeomKind, OBSTACLE_SLOTS, WorldIds};
 use super::object_variant::{NominalObject, ObjectVariant};
 use anyhow::Result;
+use mujoco_rs::mujoco_c::mjtDisableBit;
 use mujoco_rs::prelude::*;
 
 /// Where unused obstacle slots and, during kinematic checks, the basket wait: under the floor,
@@ -64,6 +65,15 @@ impl SceneModel {
 
     pub fn step(&mut self) {
         self.data.step();
+    }
+
+    /// Switches MuJoCo's contact detection for the steps that follow. Off, a step finds no
+    /// contact: callers switch it off only where detection provably would find none.
+    pub fn set_contact_detection(&mut self, on: bool) {
+        // SAFETY: `disableflags` is a plain option read by the next step.
+        let opt = unsafe { self.data.model_mut() }.opt_mut();
+        let bit = mjtDisableBit::mjDSBL_CONTACT as i32;
+        opt.disableflags = if on { opt.disableflags & !bit } else { opt.disableflags | bit };
     }
 
     /// Makes the object `v` for the throws that follow (`ObjectVariant::NOMINAL`: as modelled,

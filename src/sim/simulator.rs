@@ -1,4 +1,5 @@
 //! One MuJoCo model + data pair (each worker owns one), with the operations a throw needs.
+use super::contact_gate::ContactGate;
 use super::geometry::{Obb, Sphere};
 use super::ids::{GeomKind, SceneIds};
 use super::object_variant::ObjectVariant;
@@ -37,6 +38,13 @@ pub struct Simulator {
     /// The weld's relative pose as the model has it (relpos, relquat), restored for an
     /// unperturbed grasp so it is bit-identical to the model's.
     grasp_relpose: [f64; 7],
+    /// Contact detection skipped where it provably finds nothing (`set_contact_gate`); whether
+    /// the gate has read this scene's fixed geoms (false again after a reset or whenever the
+    /// basket or an obstacle moves), and the steps it skipped since `reset`.
+    gate: Option<ContactGate>,
+    gate_on: bool,
+    gate_ready: bool,
+    skipped_detections: usize,
 }
 
 impl Simulator {
@@ -62,8 +70,10 @@ impl Simulator {
         let grasp_relquat = UnitQuaternion::from_quaternion(Quaternion::new(eq[6], eq[7], eq[8], eq[9]));
         let grasp_relpose = std::array::from_fn(|i| eq[3 + i]);
         let kinematic = MjData::new(Box::new(model.clone()));
+        // A model whose moving joints the gate cannot pose just detects on every step.
+        let gate = ContactGate::new(&model).ok();
         let scene = SceneModel::new(model, ids.world.clone());
-        Ok(Self { scene, ids, kinematic, grasp_relpos, grasp_relquat, grasp_relpose })
+        Ok(Self { scene, ids, kinematic, grasp_relpos, grasp_relquat, grasp_relpose, gate, gate_on: false, gate_ready: false, skipped_detections: 0 })
     }
 
     pub fn timestep(&self) -> f64 {
@@ -82,6 +92,24 @@ impl Simulator {
     /// Clears all state (including solver warm starts) so episodes are independent and reproducible.
     pub fn reset(&mut self) {
         self.scene.reset();
+        self.gate_ready = false;
+        self.skipped_detections = 0;
+    }
+
+    /// With the gate on, each step first poses the geoms where the step will find them and
+    /// skips contact detection if `ContactGate` proves every pair apart: the same physics, bit
+    /// for bit, at the cost of a kinematics pass and the checks. Off (the default), every step
+    /// detects.
+    pub fn set_contact_gate(&mut self, on: bool) {
+        self.gate_on = on;
+        if !on {
+            self.scene.set_contact_detection(true);
+        }
+    }
+
+    /// Steps since `reset` on which the gate skipped contact detection.
+    pub fn skipped_detections(&self) -> usize {
+        self.skipped_detections
     }
 
     /// Puts the arm at rest at `q` with the fingers at `finger` (m) and the setpoints holding there.
@@ -174,31 +202,48 @@ impl Simulator {
 
     pub fn set_basket(&mut self, pos: [f64; 3]) {
         self.scene.set_basket(pos);
+        self.gate_ready = false;
     }
 
     pub fn park_basket(&mut self) {
         self.scene.park_basket();
+        self.gate_ready = false;
     }
 
     /// Puts obstacle slot `slot` at `centre` with half-size `half` (`SceneModel::set_obstacle`).
     pub fn set_obstacle(&mut self, slot: usize, centre: [f64; 3], half: [f64; 3]) {
         self.scene.set_obstacle(slot, centre, half);
+        self.gate_ready = false;
     }
 
     pub fn park_obstacle(&mut self, slot: usize) {
         self.scene.park_obstacle(slot);
+        self.gate_ready = false;
     }
 
     pub fn park_all_obstacles(&mut self) {
         self.scene.park_all_obstacles();
+        self.gate_ready = false;
     }
 
     /// The basket and the obstacles (centre, half-size) of a scene (`SceneModel::place`).
     pub fn place(&mut self, basket: [f64; 3], obstacles: impl Iterator<Item = ([f64; 3], [f64; 3])>) {
         self.scene.place(basket, obstacles);
+        self.gate_ready = false;
     }
 
     pub fn step(&mut self) {
+        if let Some(gate) = self.gate.as_mut().filter(|_| self.gate_on) {
+            if !self.gate_ready {
+                // Where the scene put the fixed geoms (the step computes the same poses again).
+                self.scene.data.kinematics();
+                gate.prepare(&self.scene.data);
+                self.gate_ready = true;
+            }
+            let detect = gate.may_contact(&self.scene.data);
+            self.skipped_detections += !detect as usize;
+            self.scene.set_contact_detection(detect);
+        }
         self.scene.step();
     }
 

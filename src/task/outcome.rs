@@ -58,6 +58,8 @@ pub struct ThrowOutcome {
     pub steps: usize,
     /// Of those, the steps of the full dual-arm model (the rest: the object alone).
     pub full_steps: usize,
+    /// Of the full model's steps, those that skipped contact detection (`sim.contact_gate`).
+    pub skipped_detections: usize,
     /// When the throw left the full model for the object alone (None: it never did, or it came
     /// back because the commanded arm neared the object, `fell_back`).
     pub handoff_t: Option<f64>,

@@ -3,7 +3,9 @@
 //! reach and the commanded follow-through provably stays clear of every obstacle
 //! (`fast_path::ArmSweep`), the throw goes on in a model of the object and the static scene alone
 //! (`sim::ObjectSim`); should the commanded arm come near the flying object after all, the throw
-//! goes back to the full model from the state it left, as if it had never left.
+//! goes back to the full model from the state it left, as if it had never left. On the fast path
+//! the full model's steps also skip contact detection wherever it provably finds nothing
+//! (`sim::ContactGate`, `sim.contact_gate`), which changes no bit.
 use super::action_box::MAX_JOINT_SPEED;
 use super::fast_path::{ArmSweep, FINGER_REBOUND, HANDOFF_CLEARANCE};
 use super::impact::ImpactTracker;
@@ -145,6 +147,7 @@ struct Handoff {
 pub fn run_throw(sim: &mut Simulator, mut fast: Option<&mut FastPath>, kernel: &Kernel, p: &KernelParams, setup: &ThrowSetup<'_>, cfg: &SimConfig, want_trace: bool) -> ThrowOutcome {
     let scene = setup.scene;
     sim.reset();
+    sim.set_contact_gate(fast.is_some() && cfg.contact_gate);
     sim.place(scene.basket, scene.obstacles.iter().map(|o| (o.centre, o.half_size)));
     // The repositioning to j_i is not part of the throw: the arm starts at rest there.
     let mut q_cmd = kernel.start_pose(p);
@@ -294,6 +297,8 @@ pub fn run_throw(sim: &mut Simulator, mut fast: Option<&mut FastPath>, kernel: &
     }
     // A throw that ended during a coarse swing leaves the model's own timestep behind it.
     sim.set_timestep(dt);
+    let skipped_detections = sim.skipped_detections();
+    sim.set_contact_gate(false);
     let (final_pos, sim_time, warnings) = match (handoff_t, fast.as_deref()) {
         (Some(_), Some(f)) => (f.object_sim.object_pos(), f.object_sim.time(), f.object_sim.warning_count()),
         _ => (sim.object_pos(), sim.time(), sim.warning_count()),
@@ -325,6 +330,7 @@ pub fn run_throw(sim: &mut Simulator, mut fast: Option<&mut FastPath>, kernel: &
         sim_time,
         steps: tally.steps,
         full_steps,
+        skipped_detections,
         handoff_t,
         fell_back,
         warnings,
