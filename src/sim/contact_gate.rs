@@ -46,7 +46,9 @@ struct Moving {
 }
 
 /// A pair of moving geoms (indices into `moving`), its margin, and its budget: the room at the
-/// last measurement and each geom's travel then.
+/// last measurement, each geom's travel then, and where `a` lay in `b`'s frame then (their
+/// distance depends on that relative pose alone, so a pair that moves together, such as the
+/// held object and the fingers, keeps its room however fast the hand goes).
 #[derive(Debug, Clone, Copy)]
 struct MovingPair {
     a: usize,
@@ -54,6 +56,7 @@ struct MovingPair {
     margin: f64,
     room: f64,
     measured_at: (f64, f64),
+    relative: ([f64; 3], [f64; 9]),
 }
 
 /// A geom that stays put for the whole throw, at its pose when the throw was prepared.
@@ -121,7 +124,7 @@ impl ContactGate {
         let mut moving_pairs = Vec::new();
         let mut fixed_pairs = Vec::new();
         let mut push = |a: usize, b: usize, m: f64| match (index_of(a), index_of(b)) {
-            (Some(a), Some(b)) => moving_pairs.push(MovingPair { a, b, margin: m, room: 0.0, measured_at: (0.0, 0.0) }),
+            (Some(a), Some(b)) => moving_pairs.push(MovingPair { a, b, margin: m, room: 0.0, measured_at: (0.0, 0.0), relative: ([0.0; 3], [0.0; 9]) }),
             (Some(i), None) => fixed_pairs.push((i, b, m)),
             (None, Some(j)) => fixed_pairs.push((j, a, m)),
             (None, None) => {}
@@ -252,9 +255,17 @@ impl ContactGate {
             if !fresh && (a.travel - p.measured_at.0) + (b.travel - p.measured_at.1) < p.room {
                 continue;
             }
+            // Both may have moved far, but together: how far `a` moved in `b`'s frame.
+            let relative = relative_pose(a, b);
+            if !fresh && p.room > 0.0 {
+                let turn = (0..9).map(|k| (relative.1[k] - p.relative.1[k]).powi(2)).sum::<f64>().sqrt();
+                if norm(&sub(&relative.0, &p.relative.0)) + rbound[a.geom] * turn < p.room {
+                    continue;
+                }
+            }
             let sphere = norm(&sub(&a.centre, &b.centre)) - rbound[a.geom] - rbound[b.geom];
             let lower = if sphere < BOX_BELOW { sphere.max(obb(a).separation(&obb(b))) } else { sphere };
-            (p.room, p.measured_at) = (lower - p.margin.max(a.margin).max(b.margin) - SLACK, (a.travel, b.travel));
+            (p.room, p.measured_at, p.relative) = (lower - p.margin.max(a.margin).max(b.margin) - SLACK, (a.travel, b.travel), relative);
             may |= p.room <= 0.0;
         }
         may
@@ -297,6 +308,19 @@ fn chain_reach(model: &MjModel, g: usize) -> Option<(usize, f64)> {
 
 fn sub(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+/// Where `a` lies in `b`'s frame: its centre and rotation there (row-major), Rbᵀ(ca − cb) and
+/// RbᵀRa.
+fn relative_pose(a: &Moving, b: &Moving) -> ([f64; 3], [f64; 9]) {
+    let (rb, ra) = (&b.rot, &a.rot);
+    let d = sub(&a.centre, &b.centre);
+    let centre = std::array::from_fn(|i| (0..3).map(|k| rb[3 * k + i] * d[k]).sum());
+    let rot = std::array::from_fn(|n| {
+        let (i, j) = (n / 3, n % 3);
+        (0..3).map(|k| rb[3 * k + i] * ra[3 * k + j]).sum()
+    });
+    (centre, rot)
 }
 
 /// (a − b)·n.
