@@ -53,12 +53,14 @@ def pyloop():
     return python_throw_loop
 
 
-def equivalence(n, obstacles, out):
+def equivalence(n, obstacles, out, compare=None):
     env = safethrow.ThrowEnv("milk", obstacles)
+    # Another build of the same throws (a config), timed in the same loop.
+    other = safethrow.ThrowEnv("milk", obstacles, config=compare) if compare else None
     loop = pyloop().PyThrow(env._native.throw_setup())
     rng = np.random.default_rng(2026)
     agree, reward_diff, pos_diff, mismatches = 0, 0.0, 0.0, []
-    rust_s = py_s = 0.0
+    rust_s = py_s = other_s = 0.0
     for i in range(n):
         seed = 70_000 + i
         action = rng.uniform(-1, 1, 4).astype(np.float32)
@@ -69,13 +71,23 @@ def equivalence(n, obstacles, out):
         py = loop.throw(env.scene(), action)
         py_s += time.perf_counter() - t1
         rust_s += t1 - t0
+        if other:
+            t2 = time.perf_counter()
+            other.reset(seed=seed)
+            _, r_other, _, _, _ = other.step(action)
+            other_s += time.perf_counter() - t2
+            if r_other != r:
+                mismatches.append({"seed": seed, "compare_config_reward": r_other, "reward": r})
         same = all(py[k] == info[k] for k in ("success", "landed", "collision", "valid", "end"))
         agree += same
         reward_diff = max(reward_diff, abs(py["reward"] - r))
         pos_diff = max(pos_diff, float(np.max(np.abs(py["final_pos"] - info["final_pos"]))))
         if not same:
             mismatches.append({"seed": seed, "action": action.tolist(), "rust": {k: info[k] for k in ("success", "collision", "end")}, "python": {k: py[k] for k in ("success", "collision", "end")}})
-    emit({"bench": "equivalence", "obstacles": obstacles, "throws": n, "outcomes_agree": agree, "max_reward_diff": reward_diff, "max_final_pos_diff_m": pos_diff, "rust_env_throws_per_s": n / rust_s, "python_loop_throws_per_s": n / py_s, "mismatches": mismatches}, out)
+    row = {"bench": "equivalence", "obstacles": obstacles, "throws": n, "outcomes_agree": agree, "max_reward_diff": reward_diff, "max_final_pos_diff_m": pos_diff, "rust_env_throws_per_s": n / rust_s, "python_loop_throws_per_s": n / py_s, "mismatches": mismatches}
+    if other:
+        row |= {"compare_config": str(compare), "compare_throws_per_s": n / other_s}
+    emit(row, out)
 
 
 def overhead(throws, num_envs, threads, obstacles, out):
@@ -186,10 +198,11 @@ def main():
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--equivalence-throws", type=int, default=100)
     p.add_argument("--sb3-steps", type=int, default=2000)
+    p.add_argument("--compare-config", help="equivalence: also time the Rust env with this config on the same throws (e.g. configs/no_contact_gate.json)")
     p.add_argument("--out", help="append the JSON rows to this file")
     a = p.parse_args()
     if "equivalence" in a.what:
-        equivalence(a.equivalence_throws, a.obstacles, a.out)
+        equivalence(a.equivalence_throws, a.obstacles, a.out, a.compare_config)
     if "overhead" in a.what:
         for threads in sorted({1, a.threads}):
             overhead(a.throws, a.num_envs, threads, a.obstacles, a.out)
