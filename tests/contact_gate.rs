@@ -4,7 +4,7 @@
 //! swing still sees the contact.
 mod common;
 use safethrow::config::Config;
-use safethrow::task::env::{FINGER_OPEN, ThrowEnv};
+use safethrow::task::env::ThrowEnv;
 use safethrow::task::objects::ObjectKind;
 use safethrow::task::outcome::ThrowOutcome;
 use safethrow::task::scene::{Obstacle, Scene};
@@ -61,11 +61,7 @@ fn an_obstacle_in_the_swing_is_met_with_the_gate_on() {
         let a = common::random_action(&mut rng);
         plain.reset(9100 + i, ObjectKind::Milk, 0).unwrap();
         let basket = plain.scene().unwrap().basket;
-        let p = plain.action_box().params(&a).unwrap();
-        let (mid_swing, _) = plain.kernel().setpoint(&p, 0.5 * p.release_time);
-        let mut spheres = Vec::new();
-        plain.sim(ObjectKind::Milk).unwrap().arm_spheres(&mid_swing, FINGER_OPEN, &mut spheres);
-        let hand = spheres.iter().max_by(|x, y| x.levers[0].total_cmp(&y.levers[0])).unwrap().centre;
+        let hand = common::hand_at(&mut plain, ObjectKind::Milk, &a, |p| 0.5 * p.release_time);
         let scene = Scene::new(basket, vec![Obstacle { centre: [hand[0] + 0.06, hand[1], hand[2]], half_size: [0.04, 0.04, 0.04] }]);
         plain.reset_to_scene(ObjectKind::Milk, scene.clone()).unwrap();
         gated.reset_to_scene(ObjectKind::Milk, scene).unwrap();

@@ -50,11 +50,7 @@ fn an_arm_that_can_reach_an_obstacle_keeps_the_throw_in_the_full_model() {
         full.reset(9000 + i, ObjectKind::Milk, 0).unwrap();
         let basket = full.scene().unwrap().basket;
         // The hand's place at the end of the motion, as commanded.
-        let p = full.action_box().params(&a).unwrap();
-        let (end_pose, _) = full.kernel().setpoint(&p, p.duration);
-        let mut spheres = Vec::new();
-        full.sim(ObjectKind::Milk).unwrap().arm_spheres(&end_pose, safethrow::task::env::FINGER_OPEN, &mut spheres);
-        let hand = spheres.iter().max_by(|x, y| x.levers[0].total_cmp(&y.levers[0])).unwrap().centre;
+        let hand = common::hand_at(&mut full, ObjectKind::Milk, &a, |p| p.duration);
         // A box in the hand's way there, on the side away from the robot.
         let centre = [hand[0] + 0.08, hand[1], hand[2]];
         let scene = Scene::new(basket, vec![Obstacle { centre, half_size: [0.05, 0.05, 0.05] }]);
