@@ -75,6 +75,10 @@ pub struct ContactGate {
     moving_pairs: Vec<MovingPair>,
     /// Pairs of a moving geom and a fixed one (index into `moving`, geom id, margin).
     fixed_pairs: Vec<(usize, usize, f64)>,
+    /// Explicit pairs of two fixed geoms (MuJoCo tests those whatever the bodies): a scene
+    /// where one touches makes every step detect (`always_detect`).
+    fixed_explicit: Vec<(usize, usize, f64)>,
+    always_detect: bool,
     /// The static body the moving chains hang from (the arm's base), and the largest reach of
     /// a chained geom from it.
     root: usize,
@@ -123,19 +127,22 @@ impl ContactGate {
         let index_of = |g: usize| moving_ids.iter().position(|&m| m == g);
         let mut moving_pairs = Vec::new();
         let mut fixed_pairs = Vec::new();
+        let mut fixed_explicit = Vec::new();
         let mut push = |a: usize, b: usize, m: f64| match (index_of(a), index_of(b)) {
             (Some(a), Some(b)) => moving_pairs.push(MovingPair { a, b, margin: m, room: 0.0, measured_at: (0.0, 0.0), relative: ([0.0; 3], [0.0; 9]) }),
             (Some(i), None) => fixed_pairs.push((i, b, m)),
             (None, Some(j)) => fixed_pairs.push((j, a, m)),
-            (None, None) => {}
+            (None, None) => fixed_explicit.push((a, b, m)),
         };
         for a in 0..ngeom {
             for b in a + 1..ngeom {
-                if !(moves(a) || moves(b)) {
-                    continue;
-                }
                 if let Some(&(_, _, m)) = explicit.iter().find(|&&(x, y, _)| (x == a && y == b) || (x == b && y == a)) {
                     push(a, b, m);
+                    continue;
+                }
+                // Of the other pairs, MuJoCo never tests two fixed geoms (the same weld body, or
+                // two bodies without degrees of freedom).
+                if !(moves(a) || moves(b)) {
                     continue;
                 }
                 if contype[a] & conaffinity[b] == 0 && contype[b] & conaffinity[a] == 0 {
@@ -156,12 +163,10 @@ impl ContactGate {
                 push(a, b, margin[a].max(margin[b]));
             }
         }
-        // Explicit pairs between two fixed geoms never change within a throw: MuJoCo's own
-        // treatment of them (a contact every step, or none) does not depend on the gate.
         fixed_pairs.sort_by_key(|p| p.0);
         let fixed = vec![None; ngeom];
         let kinematics = ChainKinematics::new(model, &moving_ids)?;
-        Ok(ContactGate { moving, kinematics, moving_pairs, fixed_pairs, root, max_reach, fixed, near_pairs: Vec::new(), near_range: Vec::new(), root_pos: [0.0; 3], leash: 0.0, fresh: true })
+        Ok(ContactGate { moving, kinematics, moving_pairs, fixed_pairs, fixed_explicit, always_detect: false, root, max_reach, fixed, near_pairs: Vec::new(), near_range: Vec::new(), root_pos: [0.0; 3], leash: 0.0, fresh: true })
     }
 
     /// Reads the fixed geoms where the scene has put them, mocap poses included: call after a
@@ -170,7 +175,8 @@ impl ContactGate {
         let model = data.model();
         self.kinematics.read_statics(data);
         let (xpos, xmat, aabb) = (data.geom_xpos(), data.geom_xmat(), model.geom_aabb());
-        for &(_, g, _) in &self.fixed_pairs {
+        let fixed_ids = self.fixed_pairs.iter().map(|p| p.1).chain(self.fixed_explicit.iter().flat_map(|p| [p.0, p.1]));
+        for g in fixed_ids {
             self.fixed[g] = Some(if model.geom_type()[g] == MjtGeomBase::mjGEOM_PLANE {
                 let x = &xmat[g];
                 Fixed::Plane { point: xpos[g], normal: [x[2], x[5], x[8]] }
@@ -178,6 +184,12 @@ impl ContactGate {
                 Fixed::Box { aabb: Aabb::of_box(&xpos[g], &xmat[g], &aabb[g]), obb: Obb::of_geom(&xpos[g], &xmat[g], &aabb[g]) }
             });
         }
+        // Two fixed geoms of an explicit pair: apart by their boxes, or every step detects (a
+        // plane is not proven apart from anything).
+        self.always_detect = self.fixed_explicit.iter().any(|&(a, b, margin)| match (self.fixed[a], self.fixed[b]) {
+            (Some(Fixed::Box { obb: x, .. }), Some(Fixed::Box { obb: y, .. })) => x.separation(&y) <= margin + SLACK,
+            _ => true,
+        });
         // A free geom (the held object) is leashed to the hand's reach plus its own size twice
         // over; every step checks it still is.
         self.root_pos = data.xpos()[self.root];
@@ -213,6 +225,9 @@ impl ContactGate {
         let model = data.model();
         // The object's size may change between throws (its variant): read radii afresh.
         let (rbound, aabb) = (model.geom_rbound(), model.geom_aabb());
+        if self.always_detect {
+            return true;
+        }
         let fresh = std::mem::replace(&mut self.fresh, false);
         let mut off_leash = false;
         for (m, (&c, &r)) in self.moving.iter_mut().zip(centre.iter().zip(rot)) {
@@ -330,4 +345,38 @@ fn dot_sub(a: &[f64; 3], b: &[f64; 3], n: &[f64; 3]) -> f64 {
 
 fn norm(a: &[f64; 3]) -> f64 {
     (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A hinged rod beside two fixed boxes tied by an explicit pair, `gap` (m) apart.
+    fn scene(gap: f64) -> MjData<Box<MjModel>> {
+        let xml = format!(
+            r#"<mujoco><worldbody>
+              <geom name="a" type="box" size="0.1 0.1 0.1" pos="2 0 0"/>
+              <geom name="b" type="box" size="0.1 0.1 0.1" pos="{x} 0 0"/>
+              <body name="arm" pos="0 0 1"><joint type="hinge" axis="0 0 1"/>
+                <geom type="capsule" fromto="0 0 0 0.5 0 0" size="0.05"/></body>
+            </worldbody><contact><pair geom1="a" geom2="b"/></contact></mujoco>"#,
+            x = 2.2 + gap
+        );
+        let model = MjModel::from_xml_string(&xml).unwrap();
+        let mut data = MjData::new(Box::new(model));
+        data.kinematics();
+        data
+    }
+
+    /// Two fixed geoms of an explicit pair that touch make every step detect (MuJoCo tests
+    /// that pair whatever the bodies); apart, the rod far from both skips detection.
+    #[test]
+    fn touching_fixed_geoms_of_an_explicit_pair_keep_detection_on() {
+        for (gap, touching) in [(0.0, true), (0.3, false)] {
+            let data = scene(gap);
+            let mut gate = ContactGate::new(data.model()).unwrap();
+            gate.prepare(&data);
+            assert_eq!(gate.may_contact(&data), touching, "boxes {gap} m apart");
+        }
+    }
 }

@@ -96,10 +96,9 @@ impl Simulator {
         self.skipped_detections = 0;
     }
 
-    /// With the gate on, each step first poses the geoms where the step will find them and
-    /// skips contact detection if `ContactGate` proves every pair apart: the same physics, bit
-    /// for bit, at the cost of a kinematics pass and the checks. Off (the default), every step
-    /// detects.
+    /// With the gate on, each step first lets `ContactGate` pose the moving geoms where the step
+    /// will find them and skips contact detection if it proves every pair apart: the same
+    /// physics, bit for bit, for the cost of its checks. Off (the default), every step detects.
     pub fn set_contact_gate(&mut self, on: bool) {
         self.gate_on = on;
         if !on {
