@@ -14,7 +14,7 @@
 //! measurement. Most of a throw's swing is far from everything, so most of its steps skip a third
 //! of their cost and change no bit.
 use super::chain_kinematics::ChainKinematics;
-use super::geometry::{Aabb, Obb};
+use super::geometry::{Aabb, Obb, distance};
 use anyhow::Result;
 use mujoco_rs::prelude::*;
 
@@ -232,12 +232,11 @@ impl ContactGate {
         let mut off_leash = false;
         for (m, (&c, &r)) in self.moving.iter_mut().zip(centre.iter().zip(rot)) {
             if !fresh {
-                let turn = (0..9).map(|k| (r[k] - m.rot[k]).powi(2)).sum::<f64>().sqrt();
-                m.travel += norm(&sub(&c, &m.centre)) + rbound[m.geom] * turn;
+                m.travel += shift((&m.centre, &m.rot), (&c, &r), rbound[m.geom]);
             }
             (m.centre, m.rot) = (c, r);
             // Off the leash, the pairs left out at `prepare` may matter.
-            off_leash |= m.reach.is_none() && norm(&sub(&c, &self.root_pos)) + rbound[m.geom] > self.leash;
+            off_leash |= m.reach.is_none() && distance(&c, &self.root_pos) + rbound[m.geom] > self.leash;
         }
         if off_leash {
             return true;
@@ -272,13 +271,10 @@ impl ContactGate {
             }
             // Both may have moved far, but together: how far `a` moved in `b`'s frame.
             let relative = relative_pose(a, b);
-            if !fresh && p.room > 0.0 {
-                let turn = (0..9).map(|k| (relative.1[k] - p.relative.1[k]).powi(2)).sum::<f64>().sqrt();
-                if norm(&sub(&relative.0, &p.relative.0)) + rbound[a.geom] * turn < p.room {
-                    continue;
-                }
+            if !fresh && p.room > 0.0 && shift((&p.relative.0, &p.relative.1), (&relative.0, &relative.1), rbound[a.geom]) < p.room {
+                continue;
             }
-            let sphere = norm(&sub(&a.centre, &b.centre)) - rbound[a.geom] - rbound[b.geom];
+            let sphere = distance(&a.centre, &b.centre) - rbound[a.geom] - rbound[b.geom];
             let lower = if sphere < BOX_BELOW { sphere.max(obb(a).separation(&obb(b))) } else { sphere };
             (p.room, p.measured_at, p.relative) = (lower - p.margin.max(a.margin).max(b.margin) - SLACK, (a.travel, b.travel), relative);
             may |= p.room <= 0.0;
@@ -323,6 +319,13 @@ fn chain_reach(model: &MjModel, g: usize) -> Option<(usize, f64)> {
 
 fn sub(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+/// How far any point within `radius` of a frame's origin moves when the frame goes from pose
+/// (c0, R0) to (c1, R1), rotations row-major: |c1 − c0| + radius·‖R1 − R0‖ (Frobenius, which
+/// bounds the rotation's largest stretch).
+fn shift((c0, r0): (&[f64; 3], &[f64; 9]), (c1, r1): (&[f64; 3], &[f64; 9]), radius: f64) -> f64 {
+    distance(c0, c1) + radius * (0..9).map(|k| (r1[k] - r0[k]).powi(2)).sum::<f64>().sqrt()
 }
 
 /// Where `a` lies in `b`'s frame: its centre and rotation there (row-major), Rbᵀ(ca − cb) and

@@ -1,6 +1,6 @@
 //! One MuJoCo model + data pair (each worker owns one), with the operations a throw needs.
 use super::contact_gate::ContactGate;
-use super::geometry::{Obb, Sphere};
+use super::geometry::{Obb, Sphere, distance};
 use super::ids::{GeomKind, SceneIds};
 use super::object_variant::ObjectVariant;
 use super::scene_model::{ContactFlags, SceneModel};
@@ -352,7 +352,7 @@ impl Simulator {
         let (rbound, aabb) = (self.kinematic.model().geom_rbound(), self.kinematic.model().geom_aabb());
         for (&g, &finger) in ids.arm_geoms.iter().zip(&ids.arm_geom_on_finger) {
             let c = xpos[g];
-            let levers = ids.arm_joint.map(|j| dist(&c, &anchor[j]));
+            let levers = ids.arm_joint.map(|j| distance(&c, &anchor[j]));
             out.push(Sphere { centre: c, radius: rbound[g], levers, finger, obb: Obb::of_geom(&c, &xmat[g], &aabb[g]) });
         }
     }
@@ -420,7 +420,3 @@ pub(super) fn widen_basket(spec: &mut MjSpec, scale: f64) -> Result<()> {
 
 /// What `save_state` keeps: everything the next step reads.
 const STATE: u32 = mujoco_rs::mujoco_c::mjtState::mjSTATE_INTEGRATION as u32;
-
-fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
-}
