@@ -32,9 +32,18 @@ impl Comparison {
         self.a.mean - self.b.mean
     }
 
-    /// +1 when every seed of a is above every seed of b, −1 the other way, 0 when they overlap.
+    /// Whether both sides have a seed range (two seeds or more): one seed against one says
+    /// nothing of how far seeds spread, so it resolves nothing by seeds.
+    pub fn has_seed_ranges(&self) -> bool {
+        self.a.seeds >= 2 && self.b.seeds >= 2
+    }
+
+    /// +1 when every seed of a is above every seed of b, −1 the other way, 0 when they overlap
+    /// or a side has a single seed.
     pub fn beyond_seeds(&self) -> i8 {
-        if self.a.min > self.b.max {
+        if !self.has_seed_ranges() {
+            0
+        } else if self.a.min > self.b.max {
             1
         } else if self.b.min > self.a.max {
             -1
@@ -188,7 +197,7 @@ pub fn markdown(claims: &[Claim], title: &str) -> String {
     let _ = writeln!(s, "# The paper's claims: {title}\n");
     let _ = writeln!(
         s,
-        "Per entry: the difference of the seed means (a − b), whether every seed of one side is above every seed of the other (\"seeds\"), and whether the pooled 95 % Wilson intervals of all seeds' test throws are apart (\"95 %\"). `a` / `b` ahead: resolved in that direction; `—`: not resolved.\n"
+        "Per entry: the difference of the seed means (a − b), whether every seed of one side is above every seed of the other (\"seeds\"), and whether the pooled 95 % Wilson intervals of all seeds' test throws are apart (\"95 %\"). `a` / `b` ahead: resolved in that direction; `—`: not resolved; `1 seed`: a side has a single seed, so no seed range (unresolved).\n"
     );
     let mark = |v: i8, a: &str, b: &str| match v {
         1 => a.to_string(),
@@ -219,8 +228,9 @@ pub fn markdown(claims: &[Claim], title: &str) -> String {
         let _ = writeln!(s, "| entry | {} (seeds: mean [min–max]) | {} | a − b | seeds | 95 % |", c.a, c.b);
         let _ = writeln!(s, "| --- | --- | --- | --- | --- | --- |");
         let side = |x: &Side| format!("{:.3} [{:.3}–{:.3}] ({})", x.mean, x.min, x.max, x.seeds);
+        let seed_mark = |x: &Comparison| if x.has_seed_ranges() { mark(x.beyond_seeds(), &c.a, &c.b) } else { "1 seed".to_string() };
         for x in &c.comparisons {
-            let _ = writeln!(s, "| {} | {} | {} | {:+.3} | {} | {} |", x.entry, side(&x.a), side(&x.b), x.diff(), mark(x.beyond_seeds(), &c.a, &c.b), mark(x.beyond_intervals(), &c.a, &c.b));
+            let _ = writeln!(s, "| {} | {} | {} | {:+.3} | {} | {} |", x.entry, side(&x.a), side(&x.b), x.diff(), seed_mark(x), mark(x.beyond_intervals(), &c.a, &c.b));
         }
         let _ = writeln!(s);
     }
@@ -271,5 +281,19 @@ mod tests {
         let x = &c.comparisons[0];
         assert_eq!(x.beyond_seeds(), 0, "0.90 < 0.95: the seeds overlap");
         assert_eq!(x.beyond_intervals(), 1, "1000 throws each at 0.945 against 0.875 are apart");
+    }
+
+    /// A single seed has no range: 1.00 against 0.80, one seed each, is far apart by the
+    /// intervals but unresolved by seeds, and the table says why.
+    #[test]
+    fn one_seed_a_side_resolves_nothing_by_seeds() {
+        let rows = [row("sac", "epr", 3, 1.0), row("td3", "epr", 3, 0.80)];
+        let c = &claims(&rows, None)[0];
+        let x = &c.comparisons[0];
+        assert!(!x.has_seed_ranges());
+        assert_eq!((x.beyond_seeds(), x.beyond_intervals()), (0, 1));
+        assert_eq!(tally(c).0, [0, 0, 1]);
+        let md = markdown(std::slice::from_ref(c), "test");
+        assert!(md.lines().any(|l| l.starts_with("| epr") && l.contains("| 1 seed |")), "{md}");
     }
 }
