@@ -270,7 +270,7 @@ pub fn run(_cfg: Config, what: What) -> Result<()> {
             if let (Some(lg), Some(rg)) = (&left_grid, &right_grid) {
                 use crate::experiments::grid_ablation::read_collected;
                 let (lrows, rrows) = (read_collected(lg)?, read_collected(rg)?);
-                let mut gmd = crate::experiments::presets::grid_markdown((&l.name, &lrows), (&r.name, &rrows));
+                let mut gmd = crate::experiments::presets::grid_markdown((&l, &lrows), (&r, &rrows));
                 gmd.push_str(&format!("\nMade by `safethrow report presets ... --left-grid {} --right-grid {}` at commit {}.\n", lg.display(), rg.display(), crate::experiments::sweep::source_commit()));
                 let grid_out = out.with_file_name(format!("{}_grid.md", out.file_stem().and_then(|s| s.to_str()).unwrap_or("presets")));
                 crate::pipeline::atomic_file::replace_atomically(&grid_out, |tmp| Ok(std::fs::write(tmp, &gmd)?))?;

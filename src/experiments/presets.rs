@@ -52,6 +52,23 @@ fn spread(s: Option<Spread>) -> String {
     }
 }
 
+/// Below a milk table: per count, what each preset's task allows (its task check), "left · right".
+fn reference_rows(s: &mut String, left: &Preset, right: &Preset) {
+    let refs: [(&str, Reading); 4] = [
+        ("random action", |r| r.random_success),
+        ("kernel (a = 0)", |r| r.kernel_success),
+        ("oracle solvable", |r| r.solvable),
+        ("noise ceiling", |r| r.noise_ceiling),
+    ];
+    for (name, value) in refs {
+        let cells = COUNTS.map(|k| {
+            let get = |p: &Preset| p.check.get(&k).map_or("—".to_string(), |r| format!("{:.3}", value(r)));
+            format!("{} · {}", get(left), get(right))
+        });
+        let _ = writeln!(s, "| *{name}* | {} |", cells.join(" | "));
+    }
+}
+
 /// The side-by-side report: per object, rows algorithm × representation, columns obstacle count,
 /// each entry "left · right"; for milk the task references follow.
 pub fn markdown(left: &Preset, right: &Preset) -> String {
@@ -79,19 +96,7 @@ pub fn markdown(left: &Preset, right: &Preset) -> String {
             }
         }
         if object == "milk" {
-            let refs: [(&str, Reading); 4] = [
-                ("random action", |r| r.random_success),
-                ("kernel (a = 0)", |r| r.kernel_success),
-                ("oracle solvable", |r| r.solvable),
-                ("noise ceiling", |r| r.noise_ceiling),
-            ];
-            for (name, value) in refs {
-                let cells = COUNTS.map(|k| {
-                    let get = |p: &Preset| p.check.get(&k).map_or("—".to_string(), |r| format!("{:.3}", value(r)));
-                    format!("{} · {}", get(left), get(right))
-                });
-                let _ = writeln!(s, "| *{name}* | {} |", cells.join(" | "));
-            }
+            reference_rows(&mut s, left, right);
         }
         let _ = writeln!(s);
     }
@@ -113,14 +118,17 @@ fn by_grid(rows: &[GridRow]) -> BTreeMap<GridKey<'_>, Vec<f64>> {
 }
 
 /// The grid ablations of two presets side by side: per object, one row per grid, columns the
-/// obstacle counts, each entry "left · right" as the mean test success over seeds [min–max].
-pub fn grid_markdown((left_name, left): (&str, &[GridRow]), (right_name, right): (&str, &[GridRow])) -> String {
+/// obstacle counts, each entry "left · right" as the mean test success over seeds [min–max]; for
+/// milk each preset's task check follows, as in the Table I report.
+pub fn grid_markdown((left_preset, left): (&Preset, &[GridRow]), (right_preset, right): (&Preset, &[GridRow])) -> String {
+    let (left_name, right_name) = (&left_preset.name, &right_preset.name);
     let (a, b) = (by_grid(left), by_grid(right));
     let grids: std::collections::BTreeSet<usize> = a.keys().chain(b.keys()).map(|k| k.0).collect();
     let of = |m: &BTreeMap<GridKey, Vec<f64>>, k: GridKey| m.get(&k).map(|v| Spread::of(v));
     let mut s = String::new();
     let _ = writeln!(s, "# The grid ablation on two task presets: {left_name} · {right_name}\n");
-    let _ = writeln!(s, "Each entry: SAC-PFR's mean test success over seeds [min–max] at that grid, {left_name} first, {right_name} after the dot; — where no cell is done.\n");
+    let _ = writeln!(s, "Each entry: SAC-PFR's mean test success over seeds [min–max] at that grid, {left_name} first, {right_name} after the dot; — where no cell is done. \
+         Below milk: what each task allows at that count, from `safethrow task-check` (milk).\n");
     for object in OBJECTS {
         let _ = writeln!(s, "## {object}\n");
         let _ = writeln!(s, "| grid | {} |", COUNTS.map(|k| format!("{k} obstacles")).join(" | "));
@@ -128,6 +136,9 @@ pub fn grid_markdown((left_name, left): (&str, &[GridRow]), (right_name, right):
         for &g in &grids {
             let cells = COUNTS.map(|k| format!("{} · {}", spread(of(&a, (g, object, k))), spread(of(&b, (g, object, k)))));
             let _ = writeln!(s, "| {g}×{g} | {} |", cells.join(" | "));
+        }
+        if object == "milk" {
+            reference_rows(&mut s, left_preset, right_preset);
         }
         let _ = writeln!(s);
     }
@@ -194,11 +205,14 @@ mod tests {
     fn the_grid_ablations_stand_side_by_side_per_grid() {
         let left = [grid_row(10, 3, 0, 0.9), grid_row(10, 3, 1, 0.8), grid_row(15, 3, 0, 0.95)];
         let right = [grid_row(15, 3, 0, 0.7), grid_row(20, 3, 0, 0.75)];
-        let md = grid_markdown(("easy", &left), ("hard", &right));
+        let reference = |noise| [(3, TaskReference { obstacles: 3, random_success: 0.1, kernel_success: 0.2, solvable: 0.99, noise_ceiling: noise })].into();
+        let (easy, hard) = (Preset { name: "easy".into(), rows: vec![], check: reference(0.99) }, Preset { name: "hard".into(), rows: vec![], check: reference(0.81) });
+        let md = grid_markdown((&easy, &left), (&hard, &right));
         let row = |g: &str| -> Vec<String> { md.lines().find(|l| l.starts_with(&format!("| {g} "))).unwrap_or_else(|| panic!("no row {g} in\n{md}")).split('|').map(|c| c.trim().to_string()).collect() };
         assert_eq!(row("10×10")[4], "0.85 [0.80–0.90] · —", "{md}");
         assert_eq!(row("15×15")[4], "0.95 (1 seed) · 0.70 (1 seed)", "{md}");
         assert_eq!(row("20×20")[4], "— · 0.75 (1 seed)", "{md}");
         assert_eq!(row("15×15")[2], "— · —", "no cell at 0 obstacles");
+        assert_eq!(row("*noise ceiling*")[4], "0.990 · 0.810", "the task checks under milk");
     }
 }
