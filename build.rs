@@ -1,11 +1,41 @@
 //! Finds the MuJoCo that scripts/setup_mujoco.sh installs into .mujoco/lib: adds it to the link
 //! search path (scripts/link/libmujoco.so is a linker script that pulls it in) and embeds an
 //! rpath, so the binary and tests run without LD_LIBRARY_PATH. Stops the build with the command
-//! to run when MuJoCo has not been installed yet.
-use std::path::PathBuf;
+//! to run when MuJoCo has not been installed yet. Also stamps the commit the build is made from
+//! into it (`SAFETHROW_BUILD_COMMIT`), so a run or a sweep cell records what computed it, not
+//! what the repository's head was when it started.
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// `git rev-parse --short HEAD` of the source folder, with `+changes` when its tracked or new
+/// source files differ from that commit; "unknown" outside a git checkout.
+fn stamp_commit(root: &Path) {
+    let git = |args: &[&str]| {
+        Command::new("git").arg("-C").arg(root).args(args).output().ok().filter(|o| o.status.success()).map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    let stamp = match git(&["rev-parse", "--short", "HEAD"]) {
+        None => "unknown".to_string(),
+        Some(head) => match git(&["status", "--porcelain", "--", "src", "build.rs", "Cargo.toml", "Cargo.lock"]) {
+            Some(changes) if changes.is_empty() => head,
+            _ => format!("{head}+changes"),
+        },
+    };
+    println!("cargo::rustc-env=SAFETHROW_BUILD_COMMIT={stamp}");
+    // HEAD's log moves with every commit, checkout and reset; a missing path would rerun this
+    // script on every build, so only existing ones are watched.
+    if let Some(git_dir) = git(&["rev-parse", "--absolute-git-dir"]) {
+        for f in ["HEAD", "logs/HEAD"].map(|f| Path::new(&git_dir).join(f)).iter().filter(|f| f.is_file()) {
+            println!("cargo::rerun-if-changed={}", f.display());
+        }
+    }
+    for f in ["src", "Cargo.toml", "Cargo.lock"] {
+        println!("cargo::rerun-if-changed={f}");
+    }
+}
 
 fn main() {
     let root = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"));
+    stamp_commit(&root);
     let lib_dir = root.join(".mujoco").join("lib");
     let lib = lib_dir.join("libmujoco.so.3.17.0");
     println!("cargo::rerun-if-changed={}", lib.display());

@@ -8,15 +8,11 @@ use crate::config::Config;
 use anyhow::{Context, Result, bail};
 use std::path::Path;
 
-/// The commit this binary was built from, as `git` in its source folder says (or "unknown").
+/// The commit this binary was built from, stamped in by build.rs (`+changes` when its sources
+/// differed from it; "unknown" when built outside a git checkout). A copy of the binary run
+/// later, after the repository moved on, still names its own build.
 pub fn source_commit() -> String {
-    std::process::Command::new("git")
-        .args(["-C", env!("CARGO_MANIFEST_DIR"), "rev-parse", "--short", "HEAD"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-        .unwrap_or_else(|| "unknown".into())
+    env!("SAFETHROW_BUILD_COMMIT").to_string()
 }
 
 /// One finished cell, for the caller's progress line.

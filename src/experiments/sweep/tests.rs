@@ -160,3 +160,20 @@ fn the_plan_reads_each_cells_folder() {
     assert!((p.cells[3].estimated_s - (200.0 / 100.0 + 40.0 / 260.0)).abs() < 1e-9, "{}", p.cells[3].estimated_s);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A build records the commit it was built from (build.rs stamps it in): the head of the
+/// checkout this test was built in, `+changes` after it when the sources differed.
+#[test]
+fn a_build_names_the_commit_it_was_built_from() {
+    let head = std::process::Command::new("git")
+        .args(["-C", env!("CARGO_MANIFEST_DIR"), "rev-parse", "--short", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string());
+    let stamp = source_commit();
+    match head {
+        Some(head) => assert!(stamp == head || stamp == format!("{head}+changes"), "stamp {stamp}, head {head}"),
+        None => assert_eq!(stamp, "unknown"),
+    }
+}
