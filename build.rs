@@ -7,15 +7,17 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// `git rev-parse --short HEAD` of the source folder, with `+changes` when its tracked or new
-/// source files differ from that commit; "unknown" outside a git checkout.
+/// The last commit that changed the sources (`git log -1 -- src build.rs Cargo.*`: a commit of
+/// results or docs alone builds the same binary), with `+changes` when its tracked or new source
+/// files differ from the head; "unknown" outside a git checkout.
 fn stamp_commit(root: &Path) {
     let git = |args: &[&str]| {
         Command::new("git").arg("-C").arg(root).args(args).output().ok().filter(|o| o.status.success()).map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
     };
-    let stamp = match git(&["rev-parse", "--short", "HEAD"]) {
+    const SOURCES: [&str; 4] = ["src", "build.rs", "Cargo.toml", "Cargo.lock"];
+    let stamp = match git(&[&["log", "-1", "--format=%h", "--"][..], &SOURCES].concat()).filter(|h| !h.is_empty()) {
         None => "unknown".to_string(),
-        Some(head) => match git(&["status", "--porcelain", "--", "src", "build.rs", "Cargo.toml", "Cargo.lock"]) {
+        Some(head) => match git(&[&["status", "--porcelain", "--"][..], &SOURCES].concat()) {
             Some(changes) if changes.is_empty() => head,
             _ => format!("{head}+changes"),
         },
