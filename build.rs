@@ -23,15 +23,19 @@ fn stamp_commit(root: &Path) {
         },
     };
     println!("cargo::rustc-env=SAFETHROW_BUILD_COMMIT={stamp}");
-    // HEAD's log moves with every commit, checkout and reset; a missing path would rerun this
-    // script on every build, so only existing ones are watched.
-    if let Some(git_dir) = git(&["rev-parse", "--absolute-git-dir"]) {
-        for f in ["HEAD", "logs/HEAD"].map(|f| Path::new(&git_dir).join(f)).iter().filter(|f| f.is_file()) {
-            println!("cargo::rerun-if-changed={}", f.display());
-        }
-    }
-    for f in ["src", "Cargo.toml", "Cargo.lock"] {
+    // Rerunning this script rebuilds the whole crate, so it watches only what can change the
+    // stamp: the sources, and, while they differ from the head, the head's log too (the commit
+    // that takes the changes in). A commit of results or docs alone then rebuilds nothing.
+    for f in SOURCES {
         println!("cargo::rerun-if-changed={f}");
+    }
+    if stamp.ends_with("+changes") {
+        if let Some(git_dir) = git(&["rev-parse", "--absolute-git-dir"]) {
+            // A missing path would rerun this script on every build: only existing ones.
+            for f in ["HEAD", "logs/HEAD"].map(|f| Path::new(&git_dir).join(f)).iter().filter(|f| f.is_file()) {
+                println!("cargo::rerun-if-changed={}", f.display());
+            }
+        }
     }
 }
 
