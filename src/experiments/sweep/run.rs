@@ -8,8 +8,8 @@ use crate::config::Config;
 use anyhow::{Context, Result, bail};
 use std::path::Path;
 
-/// The commit this binary was built from, stamped in by build.rs (`+changes` when its sources
-/// differed from it; "unknown" when built outside a git checkout). A copy of the binary run
+/// The commit this binary was built from (the last one that changed its sources), stamped in by
+/// build.rs (`+changes` when its sources differed from it; "unknown" outside a git checkout). A copy of the binary run
 /// later, after the repository moved on, still names its own build.
 pub fn source_commit() -> String {
     env!("SAFETHROW_BUILD_COMMIT").to_string()

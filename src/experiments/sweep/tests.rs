@@ -161,16 +161,18 @@ fn the_plan_reads_each_cells_folder() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// A build records the commit it was built from (build.rs stamps it in): the head of the
-/// checkout this test was built in, `+changes` after it when the sources differed.
+/// A build records the commit it was built from (build.rs stamps it in): the last commit that
+/// changed the sources of the checkout this test was built in, `+changes` after it when they
+/// differed from it.
 #[test]
 fn a_build_names_the_commit_it_was_built_from() {
     let head = std::process::Command::new("git")
-        .args(["-C", env!("CARGO_MANIFEST_DIR"), "rev-parse", "--short", "HEAD"])
+        .args(["-C", env!("CARGO_MANIFEST_DIR"), "log", "-1", "--format=%h", "--", "src", "build.rs", "Cargo.toml", "Cargo.lock"])
         .output()
         .ok()
         .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string());
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .filter(|h| !h.is_empty());
     let stamp = source_commit();
     match head {
         Some(head) => assert!(stamp == head || stamp == format!("{head}+changes"), "stamp {stamp}, head {head}"),
