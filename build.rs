@@ -29,12 +29,12 @@ fn stamp_commit(root: &Path) {
     for f in SOURCES {
         println!("cargo::rerun-if-changed={f}");
     }
-    if stamp.ends_with("+changes") {
-        if let Some(git_dir) = git(&["rev-parse", "--absolute-git-dir"]) {
-            // A missing path would rerun this script on every build: only existing ones.
-            for f in ["HEAD", "logs/HEAD"].map(|f| Path::new(&git_dir).join(f)).iter().filter(|f| f.is_file()) {
-                println!("cargo::rerun-if-changed={}", f.display());
-            }
+    if stamp.ends_with("+changes")
+        && let Some(git_dir) = git(&["rev-parse", "--absolute-git-dir"])
+    {
+        // A missing path would rerun this script on every build: only existing ones.
+        for f in ["HEAD", "logs/HEAD"].map(|f| Path::new(&git_dir).join(f)).iter().filter(|f| f.is_file()) {
+            println!("cargo::rerun-if-changed={}", f.display());
         }
     }
 }
