@@ -56,10 +56,10 @@ for policy, cell in policies:
     for name, text in settings:
         cells, losses = [], []
         for l in labels:
-            s_ = [success(f, name) for f in runs[l]]
-            d = [success(f, "none") - x for f, x in zip(runs[l], s_)]
+            per_seed = [success(f, name) for f in runs[l]]
+            d = [success(f, "none") - x for f, x in zip(runs[l], per_seed)]
             losses.append(d)
-            cells += [fmt(s_), "—" if name == "none" else fmt(d)]
+            cells += [fmt(per_seed), "—" if name == "none" else fmt(d)]
         (a, b) = losses
         if name == "none":
             verdict = "—"
