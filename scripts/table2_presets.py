@@ -53,11 +53,12 @@ for policy, cell in policies:
     sections += [f"## {policy} ({seeds})", ""]
     sections.append("| setting | " + " | ".join(f"{l}: success | loss" for l in labels) + " | smaller loss, beyond the seed range |")
     sections.append("| --- |" + " --- | --- |" * len(labels) + " --- |")
+    unperturbed = {l: [success(f, "none") for f in runs[l]] for l in labels}
     for name, text in settings:
         cells, losses = [], []
         for l in labels:
             per_seed = [success(f, name) for f in runs[l]]
-            d = [success(f, "none") - x for f, x in zip(runs[l], per_seed)]
+            d = [u - x for u, x in zip(unperturbed[l], per_seed)]
             losses.append(d)
             cells += [fmt(per_seed), "—" if name == "none" else fmt(d)]
         (a, b) = losses
