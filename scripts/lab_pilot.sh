@@ -19,7 +19,7 @@ for name in "${names[@]}"; do
     td3-epr-k3) steps=100000 args=(--algo td3 --repr epr --obstacles 3) ;;
     sac-pfr15-kmixed) steps=250000 args=("${pfr_args[@]}") ;;
     sac-epr-k3-ent0.05) steps=20000 args=(--algo sac --repr epr --obstacles 3) config=configs/entropy/lab_workspace_init_ent_0.05.json ;;
-    sac-pfr15-kmixed-ent0.05) steps=30000 args=("${pfr_args[@]}") config=configs/entropy/lab_workspace_init_ent_0.05.json ;;
+    sac-pfr15-kmixed-ent0.05) steps=15000 args=("${pfr_args[@]}") config=configs/entropy/lab_workspace_init_ent_0.05.json ;;
     *) echo "lab_pilot: unknown pilot '$name' (sac-epr-k3, td3-epr-k3, sac-pfr15-kmixed, sac-epr-k3-ent0.05, sac-pfr15-kmixed-ent0.05)" >&2; exit 1 ;;
   esac
   out="results/lab_workspace/pilot/$name-s100"
