@@ -14,12 +14,20 @@ import subprocess
 import sys
 from collections import defaultdict
 
+if len(sys.argv) != 5:
+    sys.exit("usage: python3 scripts/sac_entropy_compare.py DEFAULT.csv REMEDY.csv OUT.md COMBINED.csv")
 default_csv, remedy_csv, out_md, combined_csv = sys.argv[1:5]
 
 
 def rows_of(path):
-    with open(path) as f:
-        return list(csv.DictReader(f))
+    try:
+        with open(path) as f:
+            rows = list(csv.DictReader(f))
+    except OSError as e:
+        sys.exit(f"sac_entropy_compare.py: cannot read {path}: {e.strerror}")
+    if not rows:
+        sys.exit(f"sac_entropy_compare.py: {path} holds no rows")
+    return rows
 
 
 def wilson95(k, n):
