@@ -2,7 +2,7 @@
 # Rebuilds the lab-workspace preset's reports from whatever cells are done: its Table I and grid
 # ablation CSVs (`sweep collect`), both presets side by side (`report presets`, Table I and the
 # grid ablation), the paper's claims on it (`report claims`) and, once its cells exist, the same
-# with SAC's entropy coefficient started at 0.05 (scripts/sac_entropy_compare.py). Cheap
+# with SAC's entropy coefficient started at 0.05 in SAC's place (`report claims --substitute`). Cheap
 # (seconds): run it after each finished cell; every file it writes names the command and the
 # commit that made it.
 #
@@ -37,8 +37,7 @@ if compgen -G "results/sweeps/table1_lab_sac_ent0.05/*/evaluation.csv" >/dev/nul
   r=results/table1_lab_sac_ent0.05
   mkdir -p $r
   "$bin" sweep collect configs/sweeps/table1_lab_sac_ent0.05.json --csv $r/collect.csv
-  python3 scripts/sac_entropy_compare.py results/table1_lab/collect.csv $r/collect.csv $r/sac_init.md $r/with_td3_ddpg.csv
   read -r epr_done pfr_done < <(cells_done $r/collect.csv)
-  "$bin" report claims --csv $r/with_td3_ddpg.csv \
+  "$bin" report claims --csv results/table1_lab/collect.csv --substitute $r/collect.csv --substitute-name "SAC, init 0.05" \
     --title "the lab workspace, SAC's entropy coefficient started at 0.05 ($epr_done of 12 SAC-EPR cells, $pfr_done of 3 SAC-PFR15; TD3 and DDPG from Table I)" --out $r/claims.md
 fi

@@ -57,6 +57,14 @@ pub enum What {
         /// The grid ablation's collected CSV, for the grid claim.
         #[arg(long)]
         grid_csv: Option<PathBuf>,
+        /// A remedy column's collected CSV: its rows take the place of every algorithm it holds
+        /// (that algorithm's other rows are dropped), and a first section compares them with the
+        /// rows they replace.
+        #[arg(long)]
+        substitute: Option<PathBuf>,
+        /// What the substituted cells are called in the report (e.g. "SAC, entropy init 0.05").
+        #[arg(long, default_value = "substituted", requires = "substitute")]
+        substitute_name: String,
         /// A heading naming the task preset the cells were trained on.
         #[arg(long, default_value = "the default task")]
         title: String,
@@ -234,14 +242,21 @@ pub fn run(_cfg: Config, what: What) -> Result<()> {
             crate::pipeline::atomic_file::replace_atomically(&out.join("diagnosis.md"), |tmp| Ok(std::fs::write(tmp, &md)?))?;
             say!("{} points; diagnosis.md and diagnosis.csv in {}", points.len(), out.display())
         }
-        What::Claims { csv, grid_csv, title, out } => {
+        What::Claims { csv, grid_csv, substitute, substitute_name, title, out } => {
             use crate::experiments::claims;
-            let rows = table1::read_collected(&csv)?;
+            let mut rows = table1::read_collected(&csv)?;
             let grid = grid_csv.as_deref().map(table1::read_collected).transpose()?;
-            let found = claims::claims(&rows, grid.as_deref());
+            let mut found = Vec::new();
+            let mut flags = grid_csv.as_ref().map(|g| format!(" --grid-csv {}", g.display())).unwrap_or_default();
+            if let Some(path) = &substitute {
+                let swap = table1::read_collected(path)?;
+                found.push(claims::versus(&rows, &swap, &substitute_name));
+                rows = claims::substitute(&rows, &swap);
+                flags += &format!(" --substitute {} --substitute-name \"{substitute_name}\"", path.display());
+            }
+            found.extend(claims::claims(&rows, grid.as_deref()));
             let mut md = claims::markdown(&found, &title);
-            let grid_flag = grid_csv.as_ref().map(|g| format!(" --grid-csv {}", g.display())).unwrap_or_default();
-            let _ = std::fmt::Write::write_fmt(&mut md, format_args!("Made by `safethrow report claims --csv {}{grid_flag} --title \"{title}\" --out {}` at commit {}.\n", csv.display(), out.display(), crate::experiments::sweep::source_commit()));
+            let _ = std::fmt::Write::write_fmt(&mut md, format_args!("Made by `safethrow report claims --csv {}{flags} --title \"{title}\" --out {}` at commit {}.\n", csv.display(), out.display(), crate::experiments::sweep::source_commit()));
             crate::pipeline::atomic_file::replace_atomically(&out, |tmp| Ok(std::fs::write(tmp, &md)?))?;
             for c in &found {
                 let (seeds, _) = claims::tally(c);

@@ -182,6 +182,31 @@ pub fn claims(table1: &[CollectedRow], grid_rows: Option<&[CollectedRow]>) -> Ve
     out
 }
 
+/// Table I's rows with every algorithm that `swap` holds taken from `swap` instead (a remedy
+/// column in that algorithm's place): its other rows are dropped, not mixed with the remedy's, so
+/// an entry the remedy has no cells for is simply absent from the claims.
+pub fn substitute(table1: &[CollectedRow], swap: &[CollectedRow]) -> Vec<CollectedRow> {
+    let replaced: std::collections::BTreeSet<&str> = swap.iter().map(|r| r.algorithm.as_str()).collect();
+    table1.iter().filter(|r| !replaced.contains(r.algorithm.as_str())).chain(swap).cloned().collect()
+}
+
+/// `swap`'s rows against the Table I rows of the same setting, at every entry both have, in
+/// Table I's order (setting, object, count).
+pub fn versus(table1: &[CollectedRow], swap: &[CollectedRow], swap_name: &str) -> Claim {
+    let (t, s) = (Index::new(table1), Index::new(swap));
+    let settings: std::collections::BTreeSet<(&str, &str, Option<usize>)> = s.by.keys().map(|(a, r, g, _, _)| (a.as_str(), r.as_str(), *g)).collect();
+    let mut c = Vec::new();
+    for (algo, repr, grid) in settings {
+        let name = format!("{algo}-{repr}{}", grid.map(|g| g.to_string()).unwrap_or_default());
+        for object in OBJECTS {
+            for k in COUNTS {
+                push(&mut c, format!("{name}, {object}, {k} obstacles"), s.side(algo, repr, grid, object, k), t.side(algo, repr, grid, object, k));
+            }
+        }
+    }
+    Claim { text: "the substituted cells against the Table I cells they replace", a: swap_name.into(), b: "Table I".into(), comparisons: c }
+}
+
 /// How a claim's entries split: (a ahead beyond the seed range, b ahead beyond it, within it),
 /// and the same by the pooled intervals.
 pub fn tally(c: &Claim) -> ([usize; 3], [usize; 3]) {
@@ -281,6 +306,25 @@ mod tests {
         let x = &c.comparisons[0];
         assert_eq!(x.beyond_seeds(), 0, "0.90 < 0.95: the seeds overlap");
         assert_eq!(x.beyond_intervals(), 1, "1000 throws each at 0.945 against 0.875 are apart");
+    }
+
+    /// A remedy column takes its algorithm's place wholly: SAC-EPR from the remedy, no SAC-PFR
+    /// (the remedy has none), TD3 untouched; and it is compared with the SAC-EPR rows it replaced.
+    #[test]
+    fn a_substituted_algorithm_is_read_only_from_the_remedy() {
+        let table1 = [row("sac", "epr", 3, 0.80), row("sac", "epr", 3, 0.82), row("sac", "pfr", 3, 0.90), row("td3", "epr", 3, 0.85), row("td3", "pfr", 3, 0.70)];
+        let remedy = [row("sac", "epr", 3, 0.95), row("sac", "epr", 3, 0.97)];
+        let v = versus(&table1, &remedy, "init 0.05");
+        assert_eq!(v.comparisons.len(), 1, "only the entry the remedy has");
+        let x = &v.comparisons[0];
+        assert_eq!((x.entry.as_str(), x.a.seeds, x.b.seeds), ("sac-epr, milk, 3 obstacles", 2, 2));
+        assert!((x.diff() - 0.15).abs() < 1e-12);
+        assert_eq!(x.beyond_seeds(), 1);
+        let rows = substitute(&table1, &remedy);
+        assert_eq!(rows.len(), 4, "SAC's three Table I rows out, the remedy's two in");
+        let sac_td3 = &claims(&rows, None)[0];
+        assert_eq!(sac_td3.comparisons.len(), 1, "no SAC-PFR left to compare: {:?}", sac_td3.comparisons);
+        assert!((sac_td3.comparisons[0].a.mean - 0.96).abs() < 1e-12, "SAC read from the remedy");
     }
 
     /// A single seed has no range: 1.00 against 0.80, one seed each, is far apart by the
