@@ -296,6 +296,47 @@ pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str, what: impl std::fm
     serde_json::from_str(text).map_err(|e| anyhow::anyhow!("{what}: {}", json_error(&e)))
 }
 
+/// The key by which a config file starts from another (a variant stays a few lines, not a copy).
+const EXTENDS: &str = "extends";
+/// Longer chains than this are taken for a loop.
+const MAX_EXTENDS: usize = 8;
+
+/// `raw` (read from `path`) laid over the file its `extends` names, itself resolved first.
+fn extended(mut raw: serde_json::Value, path: &Path, depth: usize) -> Result<serde_json::Value> {
+    let Some(parent) = raw.as_object_mut().and_then(|o| o.remove(EXTENDS)) else {
+        return Ok(raw);
+    };
+    let Some(parent) = parent.as_str() else {
+        bail!("config {}: \"{EXTENDS}\" must be the path of a config file, got {parent}", path.display());
+    };
+    if depth >= MAX_EXTENDS {
+        bail!("config {}: more than {MAX_EXTENDS} files extend one another (a loop?)", path.display());
+    }
+    let parent = path.parent().unwrap_or(Path::new("")).join(parent);
+    let text = std::fs::read_to_string(&parent).with_context(|| format!("config {}: cannot read {}, which it extends", path.display(), parent.display()))?;
+    let base = parse_json(&text, format_args!("config {}", parent.display()))?;
+    let mut base = extended(base, &parent, depth + 1)?;
+    lay_over(&mut base, raw);
+    Ok(base)
+}
+
+/// Tables merge key by key; any other value replaces the one under it.
+fn lay_over(base: &mut serde_json::Value, top: serde_json::Value) {
+    match (base, top) {
+        (serde_json::Value::Object(b), serde_json::Value::Object(t)) => {
+            for (k, v) in t {
+                match b.get_mut(&k) {
+                    Some(slot) => lay_over(slot, v),
+                    None => {
+                        b.insert(k, v);
+                    }
+                }
+            }
+        }
+        (slot, v) => *slot = v,
+    }
+}
+
 /// A JSON error's text on one line: a key or value quoted in it keeps its control characters
 /// escaped (a key holding a newline would otherwise break the error line in two).
 pub fn json_error(e: &serde_json::Error) -> String {
@@ -317,9 +358,17 @@ impl Config {
         Self::from_text(&text, path)
     }
 
-    /// `from_file` on text already read from `path` (named in errors).
+    /// `from_file` on text already read from `path` (named in errors). A file holding
+    /// `"extends": "OTHER.json"` (relative to its own folder) is laid over OTHER, key by key.
     pub fn from_text(text: &str, path: &Path) -> Result<Self> {
-        let cfg: Config = parse_json(text, format_args!("config {}", path.display()))?;
+        let what = format!("config {}", path.display());
+        let raw: serde_json::Value = parse_json(text, &what)?;
+        let cfg: Config = if raw.get(EXTENDS).is_some() {
+            serde_json::from_value(extended(raw, path, 0)?).map_err(|e| anyhow::anyhow!("{what}: {}", json_error(&e)))?
+        } else {
+            // From the text, not the value: serde's errors then give the line.
+            parse_json(text, &what)?
+        };
         cfg.validate().with_context(|| format!("config {}", path.display()))?;
         Ok(cfg)
     }
@@ -471,6 +520,36 @@ mod tests {
         assert_eq!(shipped, Config::default(), "regenerate with `safethrow config > configs/default.json`");
         let sizes = Config::from_file(Path::new("configs/random_obstacle_sizes.json")).unwrap();
         assert!(sizes.scene.random_obstacle_sizes.is_some());
+    }
+
+    /// The entropy variant of the lab preset is the preset with one learner key changed: the
+    /// preset's tables survive (merged, not replaced) and the variant's key wins.
+    #[test]
+    fn an_extending_config_is_laid_over_the_one_it_names() {
+        let lab = Config::from_file(Path::new("configs/lab_workspace.json")).unwrap();
+        let variant = Config::from_file(Path::new("configs/entropy/lab_workspace_init_ent_0.05.json")).unwrap();
+        assert_eq!(variant.learner.init_ent_coef, 0.05);
+        let mut expected = lab.clone();
+        expected.learner.init_ent_coef = 0.05;
+        assert_eq!(variant, expected);
+        assert_ne!(lab.scene, Config::default().scene, "the preset must differ from the defaults for this test to mean anything");
+    }
+
+    #[test]
+    fn a_bad_extends_is_one_line_naming_the_file() {
+        let dir = std::env::temp_dir().join(format!("safethrow-extends-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let a = dir.join("a.json");
+        std::fs::write(&a, r#"{"extends": "b.json"}"#).unwrap();
+        std::fs::write(dir.join("b.json"), r#"{"extends": "a.json"}"#).unwrap();
+        assert!(format!("{:#}", Config::from_file(&a).unwrap_err()).contains("a loop?"));
+        std::fs::write(&a, r#"{"extends": "missing.json"}"#).unwrap();
+        let err = format!("{:#}", Config::from_file(&a).unwrap_err());
+        assert!(err.contains("missing.json") && err.contains("a.json") && !err.contains('\n'), "{err}");
+        std::fs::write(&a, r#"{"extends": "b.json", "sim": {"tmestep": 1}}"#).unwrap();
+        std::fs::write(dir.join("b.json"), "{}").unwrap();
+        assert!(format!("{:#}", Config::from_file(&a).unwrap_err()).contains("tmestep"));
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]
