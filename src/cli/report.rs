@@ -54,7 +54,8 @@ pub enum What {
         /// Table I's CSV from `safethrow sweep collect`.
         #[arg(long)]
         csv: PathBuf,
-        /// The grid ablation's collected CSV, for the grid claim.
+        /// The grid ablation's collected CSV, for the grid claim: every pair of its grids,
+        /// the coarsest against the finest first.
         #[arg(long)]
         grid_csv: Option<PathBuf>,
         /// A remedy column's collected CSV: its rows take the place of every algorithm it holds

@@ -168,8 +168,7 @@ pub fn claims(table1: &[CollectedRow], grid_rows: Option<&[CollectedRow]>) -> Ve
     out.push(Claim { text: "success falls as obstacles are added", a: "0 obstacles".into(), b: "5 obstacles".into(), comparisons: c });
     if let Some(rows) = grid_rows {
         let g = Index::new(rows);
-        let grids = g.grids();
-        if let (Some(&coarse), Some(&fine)) = (grids.first(), grids.last()) {
+        for (coarse, fine) in grid_pairs(&g.grids()) {
             let mut c = Vec::new();
             for object in OBJECTS {
                 for k in COUNTS {
@@ -180,6 +179,20 @@ pub fn claims(table1: &[CollectedRow], grid_rows: Option<&[CollectedRow]>) -> Ve
         }
     }
     out
+}
+
+/// Every (coarser, finer) pair of the sorted grids, the coarsest against the finest first (the
+/// claim's widest reach), then each finer grid against each coarser one, coarse grids first.
+fn grid_pairs(grids: &[usize]) -> Vec<(usize, usize)> {
+    let (Some(&coarsest), Some(&finest)) = (grids.first(), grids.last()) else { return Vec::new() };
+    if coarsest == finest {
+        return Vec::new();
+    }
+    let mut pairs = vec![(coarsest, finest)];
+    for (i, &c) in grids.iter().enumerate() {
+        pairs.extend(grids[i + 1..].iter().map(|&f| (c, f)).filter(|&p| p != (coarsest, finest)));
+    }
+    pairs
 }
 
 /// Table I's rows with every algorithm that `swap` holds taken from `swap` instead (a remedy
@@ -339,5 +352,20 @@ mod tests {
         assert_eq!(tally(c).0, [0, 0, 1]);
         let md = markdown(std::slice::from_ref(c), "test");
         assert!(md.lines().any(|l| l.starts_with("| epr") && l.contains("| 1 seed |")), "{md}");
+    }
+
+    /// Three grids give three grid claims, 20 against 10 first, and each reads only its two grids.
+    #[test]
+    fn every_pair_of_grids_is_a_grid_claim() {
+        let at = |grid: usize, seed_success: f64| CollectedRow { grid: Some(grid), ..row("sac", "pfr", 3, seed_success) };
+        let rows = [at(10, 0.80), at(10, 0.82), at(15, 0.90), at(15, 0.92), at(20, 0.70), at(20, 0.72)];
+        let grid: Vec<Claim> = claims(&[], Some(&rows)).into_iter().filter(|c| c.text.starts_with("finer")).collect();
+        let pairs: Vec<(&str, &str)> = grid.iter().map(|c| (c.a.as_str(), c.b.as_str())).collect();
+        assert_eq!(pairs, [("grid 20", "grid 10"), ("grid 15", "grid 10"), ("grid 20", "grid 15")]);
+        let diffs: Vec<f64> = grid.iter().map(|c| c.comparisons[0].diff()).collect();
+        for (d, want) in diffs.iter().zip([-0.10, 0.10, -0.20]) {
+            assert!((d - want).abs() < 1e-12, "{diffs:?}");
+        }
+        assert!(!claims(&[], Some(&rows[..2])).iter().any(|c| c.text.starts_with("finer")), "one grid: nothing to compare");
     }
 }
