@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Rebuilds the lab-workspace preset's reports from whatever cells are done: its Table I and grid
-# ablation CSVs (`sweep collect`), both presets side by side (`report presets`, Table I and the
+# ablation CSVs (`sweep collect`), the grid ablation's own tables and curves (`report grid`), both presets side by side (`report presets`, Table I and the
 # grid ablation), the paper's claims on it (`report claims`) and, once its cells exist, the same
 # with SAC's entropy coefficient started at 0.05 in SAC's place (`report claims --substitute`). Cheap
 # (seconds): run it after each finished cell; every file it writes names the command and the
@@ -25,6 +25,8 @@ print(*(len({r["cell"] for r in rows if r["representation"] == k}) for k in ("ep
 EOF
 }
 read -r epr_done pfr_done < <(cells_done results/table1_lab/collect.csv)
+"$bin" report grid --csv results/grid_ablation_lab/collect.csv --sweep configs/sweeps/grid_ablation_lab.json \
+  --paper configs/paper/grid_ablation.csv --out results/grid_ablation_lab/
 "$bin" report presets --left results/table1/collect.csv --right results/table1_lab/collect.csv \
   --left-grid results/grid_ablation/collect.csv --right-grid results/grid_ablation_lab/collect.csv \
   --out results/table1_lab/presets.md

@@ -206,7 +206,15 @@ pub fn run(_cfg: Config, what: What) -> Result<()> {
             let training = grid_curves(&sweep, PROGRESS, |r: &ProgressRow| (r.step, r.success_rate))?;
             a.attach_training_curves(&training);
             std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
-            let md = ga::markdown(&a);
+            let md = format!(
+                "{}\nMade by `safethrow report grid --csv {} --sweep {} --paper {} --obstacles {obstacles} --out {}` at commit {}.\n",
+                ga::markdown(&a),
+                csv.display(),
+                sweep.display(),
+                paper.display(),
+                out.display(),
+                crate::experiments::sweep::source_commit()
+            );
             crate::pipeline::atomic_file::replace_atomically(&out.join("grid.md"), |tmp| Ok(std::fs::write(tmp, &md)?))?;
             ga::write_csv(&a, &out.join("grid.csv"))?;
             let title = format!("{}-PFR test success against grid side, {obstacles} obstacles", a.algorithm.to_uppercase());
