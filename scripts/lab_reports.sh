@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Rebuilds the lab-workspace preset's reports from whatever cells are done: its Table I and grid
-# ablation CSVs (`sweep collect`), the grid ablation's own tables and curves (`report grid`), both presets side by side (`report presets`, Table I and the
-# grid ablation), the paper's claims on it (`report claims`) and, once its cells exist, the same
-# with SAC's entropy coefficient started at 0.05 in SAC's place (`report claims --substitute`). Cheap
+# ablation CSVs (`sweep collect`), the grid ablation's own tables and curves (`report grid`), both
+# presets side by side (`report presets`, Table I and the grid ablation), the paper's claims on it
+# (`report claims`) and, once its cells exist, the same with SAC's entropy coefficient started at
+# 0.05 in SAC's place (`report claims --substitute`). Cheap
 # (seconds): run it after each finished cell; every file it writes names the command and the
 # commit that made it.
 #
