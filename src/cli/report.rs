@@ -167,6 +167,11 @@ fn named(curves: &[CellCurve]) -> Vec<(String, Vec<(f64, f64)>)> {
     curves.iter().map(|c| (format!("grid {} s{}", c.grid, c.seed), c.points.iter().map(|&(x, y)| (x as f64, y)).collect())).collect()
 }
 
+/// The line a report ends with: the command that made it and the commit the binary was built from.
+fn made_by(command: &str) -> String {
+    format!("Made by `{command}` at commit {}.", crate::experiments::sweep::source_commit())
+}
+
 pub fn run(_cfg: Config, what: What) -> Result<()> {
     match what {
         What::Table1 { csv, paper, baseline, oracle, sweep, out } => {
@@ -206,15 +211,8 @@ pub fn run(_cfg: Config, what: What) -> Result<()> {
             let training = grid_curves(&sweep, PROGRESS, |r: &ProgressRow| (r.step, r.success_rate))?;
             a.attach_training_curves(&training);
             std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
-            let md = format!(
-                "{}\nMade by `safethrow report grid --csv {} --sweep {} --paper {} --obstacles {obstacles} --out {}` at commit {}.\n",
-                ga::markdown(&a),
-                csv.display(),
-                sweep.display(),
-                paper.display(),
-                out.display(),
-                crate::experiments::sweep::source_commit()
-            );
+            let command = format!("safethrow report grid --csv {} --sweep {} --paper {} --obstacles {obstacles} --out {}", csv.display(), sweep.display(), paper.display(), out.display());
+            let md = format!("{}\n{}\n", ga::markdown(&a), made_by(&command));
             crate::pipeline::atomic_file::replace_atomically(&out.join("grid.md"), |tmp| Ok(std::fs::write(tmp, &md)?))?;
             ga::write_csv(&a, &out.join("grid.csv"))?;
             let title = format!("{}-PFR test success against grid side, {obstacles} obstacles", a.algorithm.to_uppercase());
@@ -265,7 +263,8 @@ pub fn run(_cfg: Config, what: What) -> Result<()> {
             }
             found.extend(claims::claims(&rows, grid.as_deref()));
             let mut md = claims::markdown(&found, &title);
-            let _ = std::fmt::Write::write_fmt(&mut md, format_args!("Made by `safethrow report claims --csv {}{flags} --title \"{title}\" --out {}` at commit {}.\n", csv.display(), out.display(), crate::experiments::sweep::source_commit()));
+            md += &made_by(&format!("safethrow report claims --csv {}{flags} --title \"{title}\" --out {}", csv.display(), out.display()));
+            md.push('\n');
             crate::pipeline::atomic_file::replace_atomically(&out, |tmp| Ok(std::fs::write(tmp, &md)?))?;
             for c in &found {
                 let (seeds, _) = claims::tally(c);
@@ -278,24 +277,21 @@ pub fn run(_cfg: Config, what: What) -> Result<()> {
             let load = |name: String, csv: &PathBuf, check: &PathBuf| -> Result<Preset> { Ok(Preset { name, rows: table1::read_collected(csv)?, check: read_task_check(check)? }) };
             let (l, r) = (load(left_name, &left, &left_check)?, load(right_name, &right, &right_check)?);
             let mut md = markdown(&l, &r);
-            let _ = std::fmt::Write::write_fmt(
-                &mut md,
-                format_args!(
-                    "\nMade by `safethrow report presets --left {} --left-check {} --right {} --right-check {} --out {}` at commit {}.\n",
-                    left.display(),
-                    left_check.display(),
-                    right.display(),
-                    right_check.display(),
-                    out.display(),
-                    crate::experiments::sweep::source_commit()
-                ),
+            let command = format!(
+                "safethrow report presets --left {} --left-check {} --right {} --right-check {} --out {}",
+                left.display(),
+                left_check.display(),
+                right.display(),
+                right_check.display(),
+                out.display()
             );
+            md += &format!("\n{}\n", made_by(&command));
             crate::pipeline::atomic_file::replace_atomically(&out, |tmp| Ok(std::fs::write(tmp, &md)?))?;
             if let (Some(lg), Some(rg)) = (&left_grid, &right_grid) {
                 use crate::experiments::grid_ablation::read_collected;
                 let (lrows, rrows) = (read_collected(lg)?, read_collected(rg)?);
                 let mut gmd = crate::experiments::presets::grid_markdown((&l, &lrows), (&r, &rrows));
-                gmd.push_str(&format!("\nMade by `safethrow report presets ... --left-grid {} --right-grid {}` at commit {}.\n", lg.display(), rg.display(), crate::experiments::sweep::source_commit()));
+                gmd += &format!("\n{}\n", made_by(&format!("safethrow report presets ... --left-grid {} --right-grid {}", lg.display(), rg.display())));
                 let grid_out = out.with_file_name(format!("{}_grid.md", out.file_stem().and_then(|s| s.to_str()).unwrap_or("presets")));
                 crate::pipeline::atomic_file::replace_atomically(&grid_out, |tmp| Ok(std::fs::write(tmp, &gmd)?))?;
                 say!("both presets' grid ablations side by side in {}", grid_out.display())?;
